@@ -1,0 +1,23 @@
+"""evpowertrain: choose and size battery-electric powertrains by simulating each design over
+drive cycles, fast.
+
+    import evpowertrain as evpt
+    vehicle = evpt.load_vehicle()                      # the packaged Nissan LEAF case study
+    design = evpt.default_design(vehicle, "IWM-SA")    # 2 x 40 kW in-wheel, case-study battery
+    row = evpt.evaluate(vehicle, design)               # tidy table: energy, range, 0-100, cost
+"""
+
+from evpowertrain.cycles import Cycle, cycle_names, load_cycle, make_cycle
+from evpowertrain.design import AxleSize, Design, DesignBatch, default_design
+from evpowertrain.errors import EvptError
+from evpowertrain.evaluate import evaluate, simulate
+from evpowertrain.motor_map import MotorMap, load_motor_map
+from evpowertrain.topology import PRESETS, AxleDrive, Topology, topology
+from evpowertrain.vehicle import Vehicle, load_vehicle
+
+__all__ = [
+    "PRESETS", "AxleDrive", "AxleSize", "Cycle", "Design", "DesignBatch", "EvptError",
+    "MotorMap", "Topology", "Vehicle", "cycle_names", "default_design", "evaluate",
+    "load_cycle", "load_motor_map", "load_vehicle", "make_cycle", "simulate", "topology",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,107 @@
+"""The `evpt` command line."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from evpowertrain.cycles import PACKAGED_CYCLES, load_cycle
+from evpowertrain.design import default_design
+from evpowertrain.errors import EvptError
+from evpowertrain.evaluate import finite_or_none, simulate
+from evpowertrain.vehicle import load_vehicle
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Choose and size battery-electric powertrains.")
+study_app = typer.Typer(no_args_is_help=True, help="Run a study of the paper.")
+app.add_typer(study_app, name="study")
+console = Console()
+
+
+@app.command()
+def cycles() -> None:
+    """List the packaged drive cycles with duration, distance and maximum speed."""
+    table = Table("name", "duration s", "distance km", "max km/h", "description")
+    for name, (description, _) in PACKAGED_CYCLES.items():
+        c = load_cycle(name)
+        table.add_row(name, f"{c.duration_s:.0f}", f"{c.distance_km:.3f}",
+                      f"{c.max_speed_kmh:.1f}", description)
+    console.print(table)
+    console.print("Sources and licence: evpowertrain/data/cycles/PROVENANCE.md")
+
+
+@app.command("simulate")
+def simulate_command(
+    vehicle_file: Annotated[Path | None, typer.Argument(help="vehicle TOML (default: LEAF)")] = None,
+    topology: Annotated[str, typer.Option(help="SM-SA, DM-DA, IWM-SA, IWM-DA or FRONT/REAR")] = "",
+    cycle: Annotated[str, typer.Option(help="packaged cycle name or CSV file")] = "cadc",
+    range_cycle: Annotated[str, typer.Option(help="cycle for the range")] = "nedc",
+    total_kw: Annotated[float | None, typer.Option(help="total machine power, shared equally")] = None,
+    front_kw: Annotated[float | None, typer.Option(help="rating of each front machine")] = None,
+    rear_kw: Annotated[float | None, typer.Option(help="rating of each rear machine")] = None,
+    front_ratio: Annotated[float | None, typer.Option(help="front gear ratio (central)")] = None,
+    rear_ratio: Annotated[float | None, typer.Option(help="rear gear ratio (central)")] = None,
+    cells_series: Annotated[int | None, typer.Option(help="cells in series")] = None,
+    cells_parallel: Annotated[float | None, typer.Option(help="cells in parallel")] = None,
+    payload_kg: Annotated[float | None, typer.Option(help="payload added to the kerb mass")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+    trace: Annotated[Path | None, typer.Option(help="write the time-series trace CSV")] = None,
+) -> None:
+    """Simulate one design: energy, range, 0-100 km/h, mass, cost and feasibility."""
+    vehicle = load_vehicle(vehicle_file)
+    if payload_kg is not None:
+        vehicle = vehicle.with_changes(body={"payload_kg": payload_kg})
+    design = default_design(
+        vehicle, topology or vehicle.case_study.topology, total_kw=total_kw, front_kw=front_kw,
+        rear_kw=rear_kw, front_ratio=front_ratio, rear_ratio=rear_ratio,
+        cells_series=cells_series, cells_parallel=cells_parallel,
+    )
+    result = simulate(vehicle, design, cycle, range_cycle)
+    if trace:
+        result.trace.to_csv(trace, index=False, float_format="%.6g")
+    summary = {k: finite_or_none(v) for k, v in result.summary.items()}
+    summary["cycle_source"] = load_cycle(cycle).source
+    if as_json:
+        print(json.dumps(summary, allow_nan=False))
+        return
+    table = Table("quantity", "value", title=f"{summary['topology']} on {summary['cycle']}")
+    for key, value in summary.items():
+        table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
+    console.print(table)
+    if trace:
+        console.print(f"trace written to {trace}")
+
+
+@study_app.command("fixed-power")
+def fixed_power_command(
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("results/fixed-power"),
+    vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="vehicle TOML")] = None,
+) -> None:
+    """The paper's fixed 80 kW comparison of the four topologies (Tables 4 and 5)."""
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from evpowertrain.studies import fixed_power
+
+    vehicle = load_vehicle(vehicle_file)
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                  console=console, transient=True) as progress:
+        task = progress.add_task("starting", total=None)
+        result = fixed_power.run(vehicle, out,
+                                 lambda message: progress.update(task, description=message))
+    console.print(result.summary)
+    console.print("written: " + ", ".join(str(f) for f in result.files))
+
+
+def main() -> None:
+    """Entry point: user errors become one line on stderr and exit status 2."""
+    try:
+        app()
+    except EvptError as exc:
+        Console(stderr=True).print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
+        sys.exit(2)

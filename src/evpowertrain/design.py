@@ -1,0 +1,197 @@
+"""Designs: a topology with the size of each driven axle and of the battery.
+
+`Design` is one design, for people; `DesignBatch` is many, as arrays over designs, for the
+engine and for optimisers (it can mix topologies). Machine power is per machine: an in-wheel
+axle of 2 x 40 kW has `machine_kw = 40`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from evpowertrain.errors import EvptError, invalid
+from evpowertrain.topology import AxleDrive, Topology, topology
+
+
+@dataclass(frozen=True)
+class AxleSize:
+    """Size of one driven axle: rating of each machine (kW) and gear ratio (central only)."""
+
+    machine_kw: float
+    gear_ratio: float = 1.0
+
+
+@dataclass(frozen=True)
+class Design:
+    """One powertrain design."""
+
+    topology: Topology
+    front: AxleSize | None
+    rear: AxleSize | None
+    cells_series: int
+    cells_parallel: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "topology", topology(self.topology))
+        for name, drive, size in (("front", self.topology.front, self.front),
+                                  ("rear", self.topology.rear, self.rear)):
+            if drive == AxleDrive.NONE and size is not None:
+                raise invalid(f"{name} axle", size, f"None: topology {self.topology.name} "
+                              f"does not drive the {name} axle")
+            if drive != AxleDrive.NONE and size is None:
+                raise invalid(f"{name} axle", None, "an AxleSize: this axle is driven")
+        DesignBatch.from_designs([self])  # validates the numbers
+
+    @property
+    def cells(self) -> float:
+        return self.cells_series * self.cells_parallel
+
+
+@dataclass(frozen=True, eq=False)
+class DesignBatch:
+    """Many designs as arrays: `drive`, `machine_kw`, `gear_ratio` are (n, 2) over designs and
+    (front, rear); `cells_series`, `cells_parallel` are (n,). Undriven axles hold 0 kW, ratio 1."""
+
+    drive: np.ndarray
+    machine_kw: np.ndarray
+    gear_ratio: np.ndarray
+    cells_series: np.ndarray
+    cells_parallel: np.ndarray
+    names: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        n = self.drive.shape[0]
+        shapes = {"drive": (n, 2), "machine_kw": (n, 2), "gear_ratio": (n, 2),
+                  "cells_series": (n,), "cells_parallel": (n,)}
+        for field, shape in shapes.items():
+            if getattr(self, field).shape != shape:
+                raise invalid(field, f"shape {getattr(self, field).shape}", f"shape {shape}")
+        driven = self.drive != AxleDrive.NONE
+        _check(self.machine_kw, driven, "machine_kw", 0.1, 2000.0, "kW")
+        _check(self.gear_ratio, driven, "gear_ratio", 0.1, 100.0, "")
+        in_wheel = self.drive == AxleDrive.IN_WHEEL
+        if np.any(in_wheel & (self.gear_ratio != 1.0)):
+            i = np.argwhere(in_wheel & (self.gear_ratio != 1.0))[0]
+            raise invalid(f"gear_ratio[{i[0]}][{i[1]}]", float(self.gear_ratio[tuple(i)]),
+                          "1.0: in-wheel machines are direct drive")
+        _check(self.cells_series, np.ones(n, bool), "cells_series", 1, 10_000, "cells")
+        _check(self.cells_parallel, np.ones(n, bool), "cells_parallel", 0.01, 1000, "cells")
+        if np.any(self.drive.sum(axis=1) == 0):
+            raise EvptError("drive: every design needs at least one driven axle")
+        for arr in (self.drive, self.machine_kw, self.gear_ratio, self.cells_series,
+                    self.cells_parallel):
+            arr.setflags(write=False)
+
+    def __len__(self) -> int:
+        return self.drive.shape[0]
+
+    @classmethod
+    def from_designs(cls, designs: list[Design]) -> DesignBatch:
+        drive = np.array([[d.topology.front, d.topology.rear] for d in designs], dtype=np.int64)
+        sizes = [[d.front or AxleSize(0.0), d.rear or AxleSize(0.0)] for d in designs]
+        return cls(
+            drive=drive.reshape(-1, 2),
+            machine_kw=np.array([[s.machine_kw for s in row] for row in sizes], float).reshape(-1, 2),
+            gear_ratio=np.array([[s.gear_ratio for s in row] for row in sizes], float).reshape(-1, 2),
+            cells_series=np.array([d.cells_series for d in designs], dtype=float),
+            cells_parallel=np.array([d.cells_parallel for d in designs], dtype=float),
+            names=tuple(d.topology.name for d in designs),
+        )
+
+    @classmethod
+    def for_topology(
+        cls,
+        topo: str | Topology,
+        *,
+        front_kw=0.0,
+        rear_kw=0.0,
+        front_ratio=1.0,
+        rear_ratio=1.0,
+        cells_series=96,
+        cells_parallel=2.0,
+    ) -> DesignBatch:
+        """Designs of one topology from broadcastable arrays (values of undriven axles ignored)."""
+        topo = topology(topo)
+        arrays = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in
+                                       (front_kw, rear_kw, front_ratio, rear_ratio,
+                                        cells_series, cells_parallel)))
+        fkw, rkw, fr, rr, cs, cp = (np.atleast_1d(a) for a in arrays)
+        n = fkw.size
+        drive = np.tile(np.array([topo.front, topo.rear], dtype=np.int64), (n, 1))
+        kw = np.stack([fkw, rkw], axis=1)
+        ratio = np.stack([fr, rr], axis=1)
+        kw = np.where(drive == AxleDrive.NONE, 0.0, kw)
+        ratio = np.where(drive == AxleDrive.CENTRAL, ratio, 1.0)
+        return cls(drive, kw, ratio, cs.copy(), cp.copy(), (topo.name,) * n)
+
+    def design(self, i: int) -> Design:
+        """Design `i` as a `Design`."""
+        topo = topology(self.names[i]) if self.names[i] else Topology(*map(AxleDrive, self.drive[i]))
+        sizes = [AxleSize(float(self.machine_kw[i, a]), float(self.gear_ratio[i, a]))
+                 if self.drive[i, a] != AxleDrive.NONE else None for a in (0, 1)]
+        return Design(topo, sizes[0], sizes[1], int(self.cells_series[i]),
+                      float(self.cells_parallel[i]))
+
+    @property
+    def machines(self) -> np.ndarray:
+        """(n, 2) number of machines on each axle."""
+        return np.choose(self.drive, [0, 1, 2])
+
+    def table(self) -> pd.DataFrame:
+        """The design variables as a tidy table, one row per design."""
+        driven = self.drive != AxleDrive.NONE
+        central = self.drive == AxleDrive.CENTRAL
+        return pd.DataFrame({
+            "topology": list(self.names),
+            "front_drive": [AxleDrive(v).label for v in self.drive[:, 0]],
+            "rear_drive": [AxleDrive(v).label for v in self.drive[:, 1]],
+            "front_machines": self.machines[:, 0],
+            "rear_machines": self.machines[:, 1],
+            "front_kw": np.where(driven[:, 0], self.machine_kw[:, 0], np.nan),
+            "rear_kw": np.where(driven[:, 1], self.machine_kw[:, 1], np.nan),
+            "front_ratio": np.where(central[:, 0], self.gear_ratio[:, 0], np.nan),
+            "rear_ratio": np.where(central[:, 1], self.gear_ratio[:, 1], np.nan),
+            "cells_series": self.cells_series,
+            "cells_parallel": self.cells_parallel,
+        })
+
+
+def _check(values: np.ndarray, where: np.ndarray, field: str, lo: float, hi: float, unit: str):
+    ok = np.isfinite(values) & (values >= lo) & (values <= hi)
+    bad = np.argwhere(where & ~ok)
+    if bad.size:
+        idx = tuple(bad[0])
+        at = "][".join(str(i) for i in idx)
+        raise invalid(f"{field}[{at}]", float(values[idx]), f"a number from {lo:g} to {hi:g} {unit}".rstrip())
+
+
+def default_design(
+    vehicle,
+    topo: str | Topology,
+    *,
+    total_kw: float | None = None,
+    front_kw: float | None = None,
+    rear_kw: float | None = None,
+    front_ratio: float | None = None,
+    rear_ratio: float | None = None,
+    cells_series: int | None = None,
+    cells_parallel: float | None = None,
+) -> Design:
+    """A design of `topo` sized like the case study unless told otherwise: the case study's
+    total machine power (or `total_kw`) shared equally by all machines, its gear ratio on every
+    central axle, and its battery. This is the paper's fixed-80 kW comparison (Tables 4-5)."""
+    topo = topology(topo)
+    cs = vehicle.case_study
+    per_machine = (total_kw or cs.machine_kw) / topo.machines
+    sizes = []
+    for drive, kw, ratio in ((topo.front, front_kw, front_ratio), (topo.rear, rear_kw, rear_ratio)):
+        if drive == AxleDrive.NONE:
+            sizes.append(None)
+            continue
+        gear = (ratio or cs.gear_ratio) if drive == AxleDrive.CENTRAL else 1.0
+        sizes.append(AxleSize(kw or per_machine, gear))
+    return Design(topo, sizes[0], sizes[1], cells_series or cs.cells_series,
+                  cells_parallel or cs.cells_parallel)

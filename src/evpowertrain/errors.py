@@ -1,0 +1,28 @@
+"""User-facing errors: one line that names the field, the value and what is allowed."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+
+class EvptError(ValueError):
+    """Bad input. The message is one line, fit to show a user as it is."""
+
+
+def invalid(field: str, value: object, allowed: str) -> EvptError:
+    """Error for `field` holding `value`, which is not `allowed`."""
+    return EvptError(f"{field} = {_short(value)} is not allowed: {allowed}")
+
+
+def unknown_name(kind: str, name: str, valid: Iterable[str]) -> EvptError:
+    """Error for an unrecognised name, with the closest matches and the valid names."""
+    valid = sorted(valid)
+    close = difflib.get_close_matches(name, valid, n=3, cutoff=0.4)
+    hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+    return EvptError(f"{kind} {name!r} is not recognised.{hint} Valid: {', '.join(valid)}")
+
+
+def _short(value: object, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -1,0 +1,266 @@
+"""Electric machine efficiency maps, eq. (6)-(7), and their scaling to other ratings.
+
+A map file (JSON, format in docs/motor-map.md) gives loss or efficiency over a torque-speed
+grid for motoring (T > 0) and generating (T < 0), with the peak-torque envelope. On loading it
+is resampled once onto a uniform grid in normalised coordinates u = speed/max speed and
+tau = torque/peak torque, with loss divided by peak torque x max speed. A machine of any size
+is then the same normalised map with its own peak torque and max speed (`MachineScale`), so
+the engine looks losses up by index arithmetic, with no search.
+
+Scaling follows the paper (section "Electric machine modelling with efficiency maps"): a machine
+rated P kW is the base map with the torque axis times P / P_base, at the same speed limit (a 60 kW
+machine is the 80 kW map with torque x 0.75). Efficiency at a scaled point equals the base
+efficiency, so loss scales with torque.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from evpowertrain.errors import EvptError, invalid
+
+RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
+MAP_FORMAT = "evpowertrain.motor_map/1"
+N_SPEED = 129  # normalised loss grid: speed points over 0..max speed
+N_TORQUE = 161  # normalised loss grid: torque points over -peak..+peak
+N_ENVELOPE = 1025  # envelope samples over 0..max speed
+
+
+@dataclass(frozen=True, eq=False)
+class MotorMap:
+    """A machine map in normalised form.
+
+    `loss` is loss / (peak_torque_nm * max_speed_rad_s) on a uniform (N_SPEED x N_TORQUE) grid
+    over u in [0, 1], tau in [-1, 1]; `envelope_motoring` and `envelope_generating` are the
+    torque limits / peak torque on N_ENVELOPE uniform speeds (generating ones negative).
+    """
+
+    name: str
+    source: str
+    rated_power_kw: float
+    peak_torque_nm: float
+    max_speed_rad_s: float
+    loss: np.ndarray
+    envelope_motoring: np.ndarray
+    envelope_generating: np.ndarray
+
+    def scaled(self, power_kw: float) -> MachineScale:
+        """A machine of `power_kw` rating: torque axis x power_kw / rated_power_kw."""
+        factor = power_kw / self.rated_power_kw
+        return MachineScale(self.peak_torque_nm * factor, self.max_speed_rad_s)
+
+    def derived(self, torque_factor: float, max_speed_rad_s: float, name: str) -> MotorMap:
+        """The same map with torque axis x torque_factor and speed axis stretched to
+        max_speed_rad_s; efficiency at corresponding points is unchanged (used for the paper's
+        in-wheel machine: torque x 2.5, max 210 rad/s)."""
+        speed_factor = max_speed_rad_s / self.max_speed_rad_s
+        return MotorMap(
+            name=name,
+            source=f"derived from {self.name}: torque x {torque_factor:g}, speed x {speed_factor:.4g}",
+            rated_power_kw=self.rated_power_kw * torque_factor * speed_factor,
+            peak_torque_nm=self.peak_torque_nm * torque_factor,
+            max_speed_rad_s=max_speed_rad_s,
+            loss=self.loss,
+            envelope_motoring=self.envelope_motoring,
+            envelope_generating=self.envelope_generating,
+        )
+
+    def efficiency(self, torque_nm: np.ndarray, speed_rad_s: np.ndarray) -> np.ndarray:
+        """Efficiency (0-1) at the given points of the unscaled machine, eq. (7)."""
+        t = np.asarray(torque_nm, dtype=float)
+        w = np.asarray(speed_rad_s, dtype=float)
+        loss = np.vectorize(machine_loss_w, excluded={0})(
+            self.loss, t, w, self.peak_torque_nm, self.max_speed_rad_s
+        )
+        return efficiency_from_loss(t * w, loss)
+
+    def max_torque_nm(self, speed_rad_s: np.ndarray) -> np.ndarray:
+        """Motoring torque limit (N m) of the unscaled machine at the given speeds."""
+        u = np.asarray(speed_rad_s, dtype=float) / self.max_speed_rad_s
+        grid = np.linspace(0.0, 1.0, self.envelope_motoring.size)
+        return self.peak_torque_nm * np.interp(u, grid, self.envelope_motoring)
+
+
+@dataclass(frozen=True)
+class MachineScale:
+    """One machine's size: peak torque (N m) and maximum speed (rad/s)."""
+
+    peak_torque_nm: float
+    max_speed_rad_s: float
+
+
+@njit(cache=True)
+def machine_loss_w(loss, torque_nm, speed_rad_s, peak_torque_nm, max_speed_rad_s):
+    """Loss (W) of a machine at a torque-speed point: bilinear look-up in a normalised map.
+
+    With it, eq. (6) P_M = T_M w_M / eta_M becomes P_M = T_M w_M + loss, which holds in both
+    motoring and generating without the paper's eta > 1 construct. Points beyond the grid are
+    clamped to its edge.
+    """
+    n_u, n_t = loss.shape
+    x = speed_rad_s / max_speed_rad_s * (n_u - 1)
+    y = (torque_nm / peak_torque_nm + 1.0) * 0.5 * (n_t - 1)
+    x = min(max(x, 0.0), n_u - 1.0)
+    y = min(max(y, 0.0), n_t - 1.0)
+    i = min(int(x), n_u - 2)
+    j = min(int(y), n_t - 2)
+    fx = x - i
+    fy = y - j
+    value = (
+        (1.0 - fx) * ((1.0 - fy) * loss[i, j] + fy * loss[i, j + 1])
+        + fx * ((1.0 - fy) * loss[i + 1, j] + fy * loss[i + 1, j + 1])
+    )
+    return value * peak_torque_nm * max_speed_rad_s
+
+
+@njit(cache=True)
+def envelope_torque_nm(envelope, speed_rad_s, peak_torque_nm, max_speed_rad_s):
+    """Torque limit (N m) at a speed from a normalised envelope; 0 beyond the speed limit."""
+    if speed_rad_s > max_speed_rad_s:
+        return 0.0
+    n = envelope.size
+    x = max(speed_rad_s, 0.0) / max_speed_rad_s * (n - 1)
+    i = min(int(x), n - 2)
+    f = x - i
+    return ((1.0 - f) * envelope[i] + f * envelope[i + 1]) * peak_torque_nm
+
+
+@njit(cache=True)
+def electric_power_w(torque_nm, speed_rad_s, loss_w):
+    """Electrical power (W) of a machine, eq. (6): T_M w_M / eta_M, written as T_M w_M + loss."""
+    return torque_nm * speed_rad_s + loss_w
+
+
+def efficiency_from_loss(mech_power_w, loss_w):
+    """Efficiency (0-1) from mechanical power and loss: motoring P/(P+L), generating (|P|-L)/|P|.
+
+    Where the mechanical power is zero the efficiency is undefined and returned as 0.
+    """
+    p = np.abs(np.asarray(mech_power_w, dtype=float))
+    loss = np.asarray(loss_w, dtype=float)
+    motoring = np.asarray(mech_power_w) >= 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eta = np.where(motoring, p / (p + loss), (p - loss) / p)
+    return np.where(p > 0, eta, 0.0)
+
+
+def load_motor_map(path: str | Path) -> MotorMap:
+    """Read and validate a map file (docs/motor-map.md) and resample it to normalised form."""
+    path = Path(path)
+    label = f"motor map {path.name}"
+    try:
+        raw = json.loads(path.read_text())
+    except OSError as exc:
+        raise invalid("motor map file", str(path), f"a readable file ({exc.strerror})") from None
+    except json.JSONDecodeError as exc:
+        raise invalid(label, f"line {exc.lineno}", f"valid JSON ({exc.msg})") from None
+    if not isinstance(raw, dict):
+        raise invalid(label, type(raw).__name__, "a JSON object")
+    return motor_map_from_dict(raw, label)
+
+
+def motor_map_from_dict(raw: dict, label: str = "motor map") -> MotorMap:
+    """Validate a map given as a dict in the file format, and resample it."""
+    if raw.get("format") != MAP_FORMAT:
+        raise invalid(f"{label}: format", raw.get("format"), f"'{MAP_FORMAT}'")
+    speed_rpm = _vector(raw, "speed_rpm", label)
+    torque = _vector(raw, "torque_nm", label)
+    t_max = _vector(raw, "max_torque_nm", label)
+    t_min = _vector(raw, "min_torque_nm", label)
+    rated_kw = raw.get("rated_power_kw")
+    if not isinstance(rated_kw, int | float) or not rated_kw > 0:
+        raise invalid(f"{label}: rated_power_kw", rated_kw, "a number > 0")
+    for name, arr in (("speed_rpm", speed_rpm), ("torque_nm", torque)):
+        if arr.size < 2 or np.any(np.diff(arr) <= 0):
+            raise invalid(f"{label}: {name}", arr.tolist(), "at least 2 strictly increasing values")
+    if speed_rpm[0] != 0.0:
+        raise invalid(f"{label}: speed_rpm[0]", float(speed_rpm[0]), "0 (the grid starts at rest)")
+    if torque[0] >= 0.0:
+        raise invalid(
+            f"{label}: torque_nm[0]", float(torque[0]), "< 0: the generating half is missing"
+        )
+    if torque[-1] <= 0.0:
+        raise invalid(f"{label}: torque_nm[-1]", float(torque[-1]), "> 0: the motoring half is missing")
+    for name, arr, sign in (("max_torque_nm", t_max, 1.0), ("min_torque_nm", t_min, -1.0)):
+        if arr.size != speed_rpm.size:
+            raise invalid(f"{label}: {name}", f"{arr.size} values", f"{speed_rpm.size}, one per speed")
+        bad = np.flatnonzero(~(sign * arr > 0))
+        if bad.size:
+            allowed = "> 0 (motoring limit)" if sign > 0 else "< 0 (generating limit)"
+            raise invalid(f"{label}: {name}[{bad[0]}]", float(arr[bad[0]]), allowed)
+    if t_max.max() > torque[-1] * (1 + 1e-9) or t_min.min() < torque[0] * (1 + 1e-9):
+        raise invalid(f"{label}: torque_nm", [torque[0], torque[-1]], "a range covering the envelope")
+    loss = _loss_grid(raw, speed_rpm / RPM_PER_RAD_S, torque, label)
+
+    peak = float(max(t_max.max(), -t_min.min()))
+    w_max = float(speed_rpm[-1] / RPM_PER_RAD_S)
+    u_src = speed_rpm / speed_rpm[-1]
+    u = np.linspace(0.0, 1.0, N_SPEED)
+    tau = np.linspace(-1.0, 1.0, N_TORQUE)
+    along_speed = np.array([np.interp(u, u_src, loss[:, j]) for j in range(torque.size)]).T
+    resampled = np.array([np.interp(tau * peak, torque, row) for row in along_speed])
+    u_env = np.linspace(0.0, 1.0, N_ENVELOPE)
+    return MotorMap(
+        name=str(raw.get("name", label)),
+        source=str(raw.get("source", "")),
+        rated_power_kw=float(rated_kw),
+        peak_torque_nm=peak,
+        max_speed_rad_s=w_max,
+        loss=np.ascontiguousarray(resampled / (peak * w_max)),
+        envelope_motoring=np.interp(u_env, u_src, t_max) / peak,
+        envelope_generating=np.interp(u_env, u_src, t_min) / peak,
+    )
+
+
+def _vector(raw: dict, key: str, label: str) -> np.ndarray:
+    if key not in raw:
+        raise EvptError(f"{label}: required field {key!r} is missing (see docs/motor-map.md)")
+    try:
+        arr = np.asarray(raw[key], dtype=float)
+    except (TypeError, ValueError):
+        raise invalid(f"{label}: {key}", raw[key], "a list of numbers") from None
+    if arr.ndim != 1:
+        raise invalid(f"{label}: {key}", f"shape {arr.shape}", "a flat list of numbers")
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        raise invalid(f"{label}: {key}[{bad[0]}]", float(arr[bad[0]]), "a finite number")
+    return arr
+
+
+def _loss_grid(raw: dict, speed: np.ndarray, torque: np.ndarray, label: str) -> np.ndarray:
+    """Loss (W) on the file's own grid, from `loss_w` or from `efficiency`."""
+    keys = [k for k in ("loss_w", "efficiency") if k in raw]
+    if len(keys) != 1:
+        raise EvptError(f"{label}: give exactly one of 'loss_w' or 'efficiency' (found {keys})")
+    key = keys[0]
+    try:
+        grid = np.asarray(raw[key], dtype=float)
+    except (TypeError, ValueError):
+        raise invalid(f"{label}: {key}", "non-numeric entries", "a list of lists of numbers") from None
+    if grid.shape != (speed.size, torque.size):
+        raise invalid(
+            f"{label}: {key}", f"shape {grid.shape}", f"{speed.size} rows (speeds) x {torque.size}"
+        )
+    bad = np.argwhere(~np.isfinite(grid))
+    if bad.size:
+        i, j = bad[0]
+        raise invalid(f"{label}: {key}[{i}][{j}]", float(grid[i, j]), "a finite number")
+    if key == "loss_w":
+        bad = np.argwhere(grid < 0)
+        if bad.size:
+            i, j = bad[0]
+            raise invalid(f"{label}: loss_w[{i}][{j}]", float(grid[i, j]), "a loss >= 0 W")
+        return grid
+    bad = np.argwhere((grid <= 0) | (grid > 1))
+    if bad.size:
+        i, j = bad[0]
+        raise invalid(f"{label}: efficiency[{i}][{j}]", float(grid[i, j]), "0 < efficiency <= 1")
+    mech = np.abs(np.outer(speed, torque))
+    motoring = np.broadcast_to(torque > 0, grid.shape)
+    return np.where(motoring, mech * (1.0 / grid - 1.0), mech * (1.0 - grid))

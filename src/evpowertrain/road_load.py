@@ -1,0 +1,41 @@
+"""Vehicle body and road load, eq. (1)-(3), with an optional road grade."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True)
+def wheel_speed_rad_s(speed_mps, wheel_radius_m):
+    """Eq. (1): w_w = v / r_w (rad/s)."""
+    return speed_mps / wheel_radius_m
+
+
+@njit(cache=True)
+def wheel_torque_nm(force_n, wheel_radius_m):
+    """Eq. (2): T_w = F r_w (N m), the total over all wheels."""
+    return force_n * wheel_radius_m
+
+
+@njit(cache=True)
+def road_load_n(mass_kg, speed_mps, grade, crr, cda_m2, air_density, gravity):
+    """Rolling, aerodynamic and grade forces (N) at a speed, as three values.
+
+    The first two terms of eq. (3): M g C_r + 0.5 rho C_d A v^2, with the rolling term scaled by
+    cos(theta) and a grade term M g sin(theta) added for a road of grade tan(theta) (the paper's
+    roads are flat). At rest there is no rolling resistance.
+    """
+    theta = math.atan(grade)
+    rolling = mass_kg * gravity * crr * math.cos(theta) if speed_mps > 0.0 else 0.0
+    aero = 0.5 * air_density * cda_m2 * speed_mps * speed_mps
+    climb = mass_kg * gravity * math.sin(theta)
+    return rolling, aero, climb
+
+
+@njit(cache=True)
+def tractive_force_n(mass_kg, speed_mps, accel_mps2, grade, crr, cda_m2, air_density, gravity):
+    """Eq. (3): F = M g C_r + 0.5 rho C_d A v^2 + M dv/dt (+ M g sin(theta) on a grade), N."""
+    rolling, aero, climb = road_load_n(mass_kg, speed_mps, grade, crr, cda_m2, air_density, gravity)
+    return mass_kg * accel_mps2 + rolling + aero + climb

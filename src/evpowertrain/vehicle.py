@@ -1,0 +1,236 @@
+"""Validated vehicle definitions read from TOML: body, gearbox, machines, battery cells, the
+case-study design and the sizing rules of the paper (Tables 1-3, eq. (22)-(26)).
+
+The packaged definition `leaf_baseline.toml` carries a `[sources]` table that names where every
+number came from; user files may leave it out.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from functools import cached_property
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from evpowertrain.errors import EvptError, invalid, unknown_name
+from evpowertrain.motor_map import MotorMap, load_motor_map
+
+BASELINE = "leaf_baseline.toml"
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Fraction = Annotated[float, Field(gt=0, le=1)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Body(_Model):
+    """Vehicle body and road, eq. (1)-(3)."""
+
+    kerb_mass_kg: Positive = Field(description="M_orig: mass of the case-study vehicle")
+    payload_kg: NonNegative = 0.0
+    drag_coefficient: Positive
+    frontal_area_m2: Positive
+    rolling_resistance: Annotated[float, Field(ge=0, lt=0.1)]
+    wheel_radius_m: Annotated[float, Field(gt=0.1, lt=1.0)]
+    air_density_kg_m3: Positive = 1.2
+    gravity_m_s2: Positive = 9.81
+    auxiliary_power_w: NonNegative = 0.0
+
+
+class Gearbox(_Model):
+    """Fixed-ratio gearbox with differential, eq. (4)-(5)."""
+
+    efficiency: Fraction
+
+
+class Machine(_Model):
+    """Central machine: a map file (packaged name or path) scaled along torque to any rating."""
+
+    map_file: str
+
+
+class InWheelMachine(_Model):
+    """In-wheel machine: by default derived from the central machine's map as the paper does
+    (torque x 2.5, maximum speed 210 rad/s); or a map file of its own."""
+
+    torque_factor: Positive = 2.5
+    max_speed_rad_s: Positive = 210.0
+    map_file: str | None = None
+
+
+class Battery(_Model):
+    """Cells and the pack model of eq. (8)-(15)."""
+
+    cell_capacity_ah: Positive
+    cell_resistance_ohm: NonNegative
+    cell_mass_kg: Positive = Field(description="per cell, with cooling, harness and bus bar share")
+    cell_nominal_voltage_v: Positive = Field(description="for the pack energy the cost rule uses")
+    ocv_soc: list[Annotated[float, Field(ge=0, le=1)]]
+    ocv_cell_v: list[Positive]
+    initial_soc: Fraction = 0.9
+    usable_soc_min: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    usable_soc_max: Fraction = 1.0
+
+    @model_validator(mode="after")
+    def _check(self) -> Battery:
+        if len(self.ocv_soc) != len(self.ocv_cell_v) or len(self.ocv_soc) < 2:
+            raise ValueError("ocv_soc and ocv_cell_v need the same length, at least 2")
+        if sorted(set(self.ocv_soc)) != sorted(self.ocv_soc):
+            raise ValueError("ocv_soc values must be distinct")
+        if self.usable_soc_min >= self.usable_soc_max:
+            raise ValueError("usable_soc_min must be below usable_soc_max")
+        return self
+
+
+class CaseStudy(_Model):
+    """The case-study design that eq. (22) subtracts to get the glider mass."""
+
+    topology: str = "SM-SA"
+    machine_kw: Positive
+    gear_ratio: Positive
+    cells_series: Annotated[int, Field(gt=0)]
+    cells_parallel: Positive
+
+
+class Sizing(_Model):
+    """Mass and cost rules: Tables 1-3 and eq. (22)-(26)."""
+
+    motor_mass_kg_per_kw: NonNegative = 0.532
+    motor_mass_offset_kg: NonNegative = 21.6
+    extra_gearbox_mass_kg: NonNegative = 30.0
+    in_wheel_mass_factor: Positive = 0.75
+    chassis_mass_factor: NonNegative = 0.0
+    motor_cost_usd_per_kw: NonNegative = 16.0
+    motor_cost_offset_usd: NonNegative = 385.0
+    gearbox_cost_usd: NonNegative = 0.0
+    extra_gearbox_cost_factor: NonNegative = 1.05
+    cell_power_to_energy: Positive = 4.0
+    cell_cost_usd_per_kwh_per_pe: NonNegative = 11.1
+    cell_cost_usd_per_kwh: NonNegative = 221.1
+    pack_cost_usd_per_kwh: NonNegative = 13.0
+    pack_cost_offset_usd: NonNegative = 680.0
+
+
+class Simulation(_Model):
+    """Numerical settings."""
+
+    torque_split_steps: Annotated[int, Field(ge=2, le=1001)] = 21
+    accel_target_kmh: Positive = 100.0
+    accel_steps: Annotated[int, Field(ge=10, le=100_000)] = 400
+
+
+class Vehicle(_Model):
+    """A whole vehicle definition. Build it with `load_vehicle`."""
+
+    name: str
+    body: Body
+    gearbox: Gearbox
+    machine: Machine
+    in_wheel_machine: InWheelMachine = InWheelMachine()
+    battery: Battery
+    case_study: CaseStudy
+    sizing: Sizing = Sizing()
+    simulation: Simulation = Simulation()
+    sources: dict[str, str] = Field(default_factory=dict)
+    base_dir: str = Field(default="", description="folder that relative map paths start from")
+
+    @cached_property
+    def central_map(self) -> MotorMap:
+        """The central machine's map, as loaded from its file."""
+        return load_motor_map(_map_path(self.machine.map_file, self.base_dir))
+
+    @cached_property
+    def in_wheel_map(self) -> MotorMap:
+        """The in-wheel machine's map: its own file, or derived from the central map."""
+        spec = self.in_wheel_machine
+        if spec.map_file:
+            return load_motor_map(_map_path(spec.map_file, self.base_dir))
+        return self.central_map.derived(spec.torque_factor, spec.max_speed_rad_s, "in-wheel")
+
+    def with_changes(self, **sections: dict[str, Any]) -> Vehicle:
+        """A copy with some fields of some sections changed, validated again.
+
+        Example: `vehicle.with_changes(body={"payload_kg": 395})`.
+        """
+        data = self.model_dump()
+        for section, values in sections.items():
+            if section not in data or not isinstance(data[section], dict):
+                raise unknown_name("vehicle section", section, _sections())
+            data[section] = {**data[section], **values}
+        return vehicle_from_dict(data, "vehicle")
+
+
+def _sections() -> list[str]:
+    return [k for k in Vehicle.model_fields if k not in ("name", "sources", "base_dir")]
+
+
+def _map_path(name: str, base_dir: str) -> Path:
+    packaged = resources.files("evpowertrain") / "data" / "maps" / name
+    if packaged.is_file():
+        return Path(str(packaged))
+    path = Path(name)
+    if not path.is_absolute() and base_dir:
+        path = Path(base_dir) / path
+    if not path.is_file():
+        raise invalid("machine map_file", name, "a packaged map name or an existing file")
+    return path
+
+
+def load_vehicle(path: str | Path | None = None) -> Vehicle:
+    """Read a vehicle TOML file; with no path, the packaged LEAF baseline."""
+    if path is None:
+        with resources.as_file(resources.files("evpowertrain") / "data" / BASELINE) as p:
+            return _read(Path(p), BASELINE)
+    path = Path(path)
+    if not path.is_file():
+        raise invalid("vehicle file", str(path), "an existing TOML file")
+    return _read(path, path.name)
+
+
+def _read(path: Path, label: str) -> Vehicle:
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise EvptError(f"vehicle file {label}: malformed TOML: {exc}") from None
+    data.setdefault("base_dir", str(path.parent.resolve()))
+    return vehicle_from_dict(data, label)
+
+
+def vehicle_from_dict(data: dict[str, Any], label: str = "vehicle") -> Vehicle:
+    """Validate a vehicle definition given as a dict, with one-line errors."""
+    try:
+        return Vehicle.model_validate(data)
+    except ValidationError as exc:
+        raise validation_error(exc, label) from None
+
+
+def validation_error(exc: ValidationError, label: str, root: type[BaseModel] = Vehicle) -> EvptError:
+    """The first problem of a pydantic error as one line naming field, value and rule."""
+    err = exc.errors(include_url=False)[0]
+    parts = [str(p) for p in err["loc"]]
+    loc = ".".join(parts)
+    if err["type"] == "extra_forbidden":
+        model = _model_at(root, parts[:-1])
+        valid = [".".join([*parts[:-1], name]) for name in (model.model_fields if model else {})]
+        return unknown_name(f"{label}: key", loc, valid)
+    if err["type"] == "missing":
+        return EvptError(f"{label}: required field {loc!r} is missing")
+    message = err["msg"].removeprefix("Value error, ")
+    return invalid(f"{label}: {loc}" if loc else label, err.get("input"), message)
+
+
+def _model_at(root: type[BaseModel], parts: list[str]) -> type[BaseModel] | None:
+    """The nested model that a location path points into, if any."""
+    model: type[BaseModel] | None = root
+    for part in parts:
+        field = model.model_fields.get(part) if model else None
+        annotation = field.annotation if field else None
+        is_model = isinstance(annotation, type) and issubclass(annotation, BaseModel)
+        model = annotation if is_model else None
+    return model
