@@ -10,8 +10,21 @@ from numba import njit
 
 @njit(cache=True)
 def pack_ocv_v(soc, ocv_soc, ocv_cell_v, cells_series):
-    """Eq. (14): V_OCV,bat = V_OCV,cell(SOC) x N_series (V); cell OCV interpolated in SOC."""
-    return np.interp(soc, ocv_soc, ocv_cell_v) * cells_series
+    """Eq. (14): V_OCV,bat = V_OCV,cell(SOC) x N_series (V); cell OCV interpolated linearly in
+    SOC (`ocv_soc` increasing), held at the end values outside it, as np.interp does.
+
+    Written out because numba's np.interp costs ~200 ns a call, more than the rest of a step.
+    """
+    last = ocv_soc.size - 1
+    if soc <= ocv_soc[0]:
+        return ocv_cell_v[0] * cells_series
+    if soc >= ocv_soc[last]:
+        return ocv_cell_v[last] * cells_series
+    j = 1
+    while ocv_soc[j] < soc:
+        j += 1
+    slope = (ocv_cell_v[j] - ocv_cell_v[j - 1]) / (ocv_soc[j] - ocv_soc[j - 1])
+    return (ocv_cell_v[j - 1] + (soc - ocv_soc[j - 1]) * slope) * cells_series
 
 
 @njit(cache=True)
@@ -46,7 +59,7 @@ def terminal_current_a(power_w, ocv_v, resistance_ohm):
 @njit(cache=True)
 def soc_after(soc, current_a, dt_s, capacity_c):
     """Eq. (8)-(9): SOC = Q/Q_bat with Q(t) = Q_init - integral of I dt (one explicit step)."""
-    return soc - current_a * dt_s / capacity_c
+    return soc - current_a * (dt_s / capacity_c)
 
 
 def pack_capacity_kwh(cells_series, cells_parallel, cell_capacity_ah, cell_voltage_v):
@@ -54,8 +67,16 @@ def pack_capacity_kwh(cells_series, cells_parallel, cell_capacity_ah, cell_volta
     return cells_series * cells_parallel * cell_capacity_ah * cell_voltage_v / 1000.0
 
 
-def usable_energy_j(cells_series, cells_parallel, cell_capacity_ah, ocv_soc, ocv_cell_v,
-                    soc_min, soc_max, points=2001):
+def usable_energy_j(
+    cells_series,
+    cells_parallel,
+    cell_capacity_ah,
+    ocv_soc,
+    ocv_cell_v,
+    soc_min,
+    soc_max,
+    points=2001,
+):
     """Energy at open-circuit voltage between two states of charge (J): Q x integral of OCV dSOC."""
     soc = np.linspace(soc_min, soc_max, points)
     ocv = np.interp(soc, ocv_soc, ocv_cell_v)

@@ -59,12 +59,14 @@ def engine_inputs(vehicle: Vehicle, batch: DesignBatch) -> engine.EngineInputs:
         envelope_generating=np.ascontiguousarray(np.stack([m.envelope_generating for m in maps])),
         cells_series=batch.cells_series.astype(float),
         capacity_c=batch.cells_parallel * bat.cell_capacity_ah * 3600.0,
-        resistance_ohm=pack_resistance_ohm(bat.cell_resistance_ohm, batch.cells_series,
-                                           batch.cells_parallel),
+        resistance_ohm=pack_resistance_ohm(
+            bat.cell_resistance_ohm, batch.cells_series, batch.cells_parallel
+        ),
         initial_soc=full * bat.initial_soc,
         ocv_soc=np.asarray(bat.ocv_soc, dtype=float),
         ocv_cell_v=np.asarray(bat.ocv_cell_v, dtype=float),
         split_steps=vehicle.simulation.torque_split_steps,
+        split_refine=vehicle.simulation.torque_split_refine,
         accel_target_mps=vehicle.simulation.accel_target_kmh / KMH_PER_MPS,
         accel_steps=vehicle.simulation.accel_steps,
     )
@@ -85,8 +87,18 @@ def as_cycle(cycle: str | Cycle) -> Cycle:
 def usable_energy_kwh(vehicle: Vehicle, batch: DesignBatch) -> np.ndarray:
     """Energy at open-circuit voltage between usable_soc_min and usable_soc_max (kWh)."""
     b = vehicle.battery
-    return usable_energy_j(batch.cells_series, batch.cells_parallel, b.cell_capacity_ah,
-                           b.ocv_soc, b.ocv_cell_v, b.usable_soc_min, b.usable_soc_max) / J_PER_KWH
+    return (
+        usable_energy_j(
+            batch.cells_series,
+            batch.cells_parallel,
+            b.cell_capacity_ah,
+            b.ocv_soc,
+            b.ocv_cell_v,
+            b.usable_soc_min,
+            b.usable_soc_max,
+        )
+        / J_PER_KWH
+    )
 
 
 def evaluate(
@@ -135,12 +147,15 @@ def metrics_table(vehicle, batch, inputs, main, ranged, accel_s, accel_status, r
     table["accel_0_100_s"] = accel_s
     table["feasible"] = ok & range_ok & (accel_status == engine.OK)
     table["violation"] = np.maximum(main.column("violation"), ranged.column("violation"))
-    table["infeasible_reason"] = [
-        "; ".join(r for r in (failure_reason(main, i), failure_reason(ranged, i) if
-                              ranged is not main else "", accel_reason(accel_status[i],
-                                                                       reached[i], vehicle)) if r)
-        for i in range(len(batch))
-    ]
+    reasons = [""] * len(batch)
+    for i in np.flatnonzero(~table["feasible"].to_numpy()):
+        parts = (
+            failure_reason(main, i),
+            failure_reason(ranged, i) if ranged is not main else "",
+            accel_reason(accel_status[i], reached[i], vehicle),
+        )
+        reasons[i] = "; ".join(r for r in parts if r)
+    table["infeasible_reason"] = reasons
     return table
 
 
@@ -158,14 +173,20 @@ def failure_reason(run: engine.CycleRun, i: int) -> str:
     if code == engine.TORQUE:
         return f"machine torque {value:.1f} N m needed, above its limit {limit:.1f} N m, {where}"
     if code == engine.AXLES_TORQUE:
-        return (f"wheel torque {value:.0f} N m needed, above the {limit:.0f} N m both axles "
-                f"give, {where}")
+        return (
+            f"wheel torque {value:.0f} N m needed, above the {limit:.0f} N m both axles "
+            f"give, {where}"
+        )
     if code == engine.SPEED:
-        return (f"machine speed {value * RPM_PER_RAD_S:.0f} rpm, above its limit "
-                f"{limit * RPM_PER_RAD_S:.0f} rpm, {where}")
+        return (
+            f"machine speed {value * RPM_PER_RAD_S:.0f} rpm, above its limit "
+            f"{limit * RPM_PER_RAD_S:.0f} rpm, {where}"
+        )
     if code == engine.BATTERY_POWER:
-        return (f"battery power {value / 1000:.1f} kW needed, above the {limit / 1000:.1f} kW "
-                f"the pack can give (eq. 13 has no real root), {where}")
+        return (
+            f"battery power {value / 1000:.1f} kW needed, above the {limit / 1000:.1f} kW "
+            f"the pack can give (eq. 13 has no real root), {where}"
+        )
     if code == engine.DEPLETED:
         return f"battery empty (state of charge below 0) {where}"
     return f"battery overcharged (state of charge above 1) {where}"
@@ -201,9 +222,15 @@ def simulate(
     summary = evaluate(vehicle, batch, cycle, range_cycle).iloc[0].to_dict()
     inputs = engine_inputs(vehicle, batch)
     raw, run = engine.trace_cycle(inputs, 0, cycle)
-    return Simulation(summary, trace_table(cycle, raw),
-                      {c: float(run.values[0, i]) for i, c in enumerate(engine.RESULT_COLUMNS)
-                       if c.endswith("_j")})
+    return Simulation(
+        summary,
+        trace_table(cycle, raw),
+        {
+            c: float(run.values[0, i])
+            for i, c in enumerate(engine.RESULT_COLUMNS)
+            if c.endswith("_j")
+        },
+    )
 
 
 def trace_table(cycle: Cycle, raw: np.ndarray) -> pd.DataFrame:

@@ -62,7 +62,9 @@ class MotorMap:
         speed_factor = max_speed_rad_s / self.max_speed_rad_s
         return MotorMap(
             name=name,
-            source=f"derived from {self.name}: torque x {torque_factor:g}, speed x {speed_factor:.4g}",
+            source=(
+                f"derived from {self.name}: torque x {torque_factor:g}, speed x {speed_factor:.4g}"
+            ),
             rated_power_kw=self.rated_power_kw * torque_factor * speed_factor,
             peak_torque_nm=self.peak_torque_nm * torque_factor,
             max_speed_rad_s=max_speed_rad_s,
@@ -103,18 +105,29 @@ def machine_loss_w(loss, torque_nm, speed_rad_s, peak_torque_nm, max_speed_rad_s
     motoring and generating without the paper's eta > 1 construct. Points beyond the grid are
     clamped to its edge.
     """
-    n_u, n_t = loss.shape
-    x = speed_rad_s / max_speed_rad_s * (n_u - 1)
-    y = (torque_nm / peak_torque_nm + 1.0) * 0.5 * (n_t - 1)
-    x = min(max(x, 0.0), n_u - 1.0)
-    y = min(max(y, 0.0), n_t - 1.0)
+    i, fx = speed_cell(loss, speed_rad_s, max_speed_rad_s)
+    return loss_in_cell_w(loss, i, fx, torque_nm, peak_torque_nm, max_speed_rad_s)
+
+
+@njit(cache=True)
+def speed_cell(loss, speed_rad_s, max_speed_rad_s):
+    """Row i and fraction fx of a speed in a normalised loss grid (for repeated look-ups at one
+    speed, as in the torque-split search)."""
+    n_u = loss.shape[0]
+    x = min(max(speed_rad_s / max_speed_rad_s * (n_u - 1), 0.0), n_u - 1.0)
     i = min(int(x), n_u - 2)
+    return i, x - i
+
+
+@njit(cache=True)
+def loss_in_cell_w(loss, i, fx, torque_nm, peak_torque_nm, max_speed_rad_s):
+    """Loss (W) at a torque between rows i and i + 1 (fraction fx) of a normalised loss grid."""
+    n_t = loss.shape[1]
+    y = min(max((torque_nm / peak_torque_nm + 1.0) * 0.5 * (n_t - 1), 0.0), n_t - 1.0)
     j = min(int(y), n_t - 2)
-    fx = x - i
     fy = y - j
-    value = (
-        (1.0 - fx) * ((1.0 - fy) * loss[i, j] + fy * loss[i, j + 1])
-        + fx * ((1.0 - fy) * loss[i + 1, j] + fy * loss[i + 1, j + 1])
+    value = (1.0 - fx) * ((1.0 - fy) * loss[i, j] + fy * loss[i, j + 1]) + fx * (
+        (1.0 - fy) * loss[i + 1, j] + fy * loss[i + 1, j + 1]
     )
     return value * peak_torque_nm * max_speed_rad_s
 
@@ -186,16 +199,22 @@ def motor_map_from_dict(raw: dict, label: str = "motor map") -> MotorMap:
             f"{label}: torque_nm[0]", float(torque[0]), "< 0: the generating half is missing"
         )
     if torque[-1] <= 0.0:
-        raise invalid(f"{label}: torque_nm[-1]", float(torque[-1]), "> 0: the motoring half is missing")
+        raise invalid(
+            f"{label}: torque_nm[-1]", float(torque[-1]), "> 0: the motoring half is missing"
+        )
     for name, arr, sign in (("max_torque_nm", t_max, 1.0), ("min_torque_nm", t_min, -1.0)):
         if arr.size != speed_rpm.size:
-            raise invalid(f"{label}: {name}", f"{arr.size} values", f"{speed_rpm.size}, one per speed")
+            raise invalid(
+                f"{label}: {name}", f"{arr.size} values", f"{speed_rpm.size}, one per speed"
+            )
         bad = np.flatnonzero(~(sign * arr > 0))
         if bad.size:
             allowed = "> 0 (motoring limit)" if sign > 0 else "< 0 (generating limit)"
             raise invalid(f"{label}: {name}[{bad[0]}]", float(arr[bad[0]]), allowed)
     if t_max.max() > torque[-1] * (1 + 1e-9) or t_min.min() < torque[0] * (1 + 1e-9):
-        raise invalid(f"{label}: torque_nm", [torque[0], torque[-1]], "a range covering the envelope")
+        raise invalid(
+            f"{label}: torque_nm", [torque[0], torque[-1]], "a range covering the envelope"
+        )
     loss = _loss_grid(raw, speed_rpm / RPM_PER_RAD_S, torque, label)
 
     peak = float(max(t_max.max(), -t_min.min()))
@@ -242,7 +261,9 @@ def _loss_grid(raw: dict, speed: np.ndarray, torque: np.ndarray, label: str) -> 
     try:
         grid = np.asarray(raw[key], dtype=float)
     except (TypeError, ValueError):
-        raise invalid(f"{label}: {key}", "non-numeric entries", "a list of lists of numbers") from None
+        raise invalid(
+            f"{label}: {key}", "non-numeric entries", "a list of lists of numbers"
+        ) from None
     if grid.shape != (speed.size, torque.size):
         raise invalid(
             f"{label}: {key}", f"shape {grid.shape}", f"{speed.size} rows (speeds) x {torque.size}"

@@ -28,9 +28,20 @@ def road_load_n(mass_kg, speed_mps, grade, crr, cda_m2, air_density, gravity):
     roads are flat). At rest there is no rolling resistance.
     """
     theta = math.atan(grade)
-    rolling = mass_kg * gravity * crr * math.cos(theta) if speed_mps > 0.0 else 0.0
+    return road_load_on_slope_n(
+        mass_kg, speed_mps, math.cos(theta), math.sin(theta), crr, cda_m2, air_density, gravity
+    )
+
+
+@njit(cache=True)
+def road_load_on_slope_n(
+    mass_kg, speed_mps, cos_theta, sin_theta, crr, cda_m2, air_density, gravity
+):
+    """`road_load_n` for a slope angle given by its cosine and sine (the engine computes them
+    once per cycle step, not once per design and step)."""
+    rolling = mass_kg * gravity * crr * cos_theta if speed_mps > 0.0 else 0.0
     aero = 0.5 * air_density * cda_m2 * speed_mps * speed_mps
-    climb = mass_kg * gravity * math.sin(theta)
+    climb = mass_kg * gravity * sin_theta
     return rolling, aero, climb
 
 

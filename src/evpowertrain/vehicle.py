@@ -80,11 +80,17 @@ class Battery(_Model):
     @model_validator(mode="after")
     def _check(self) -> Battery:
         if len(self.ocv_soc) != len(self.ocv_cell_v) or len(self.ocv_soc) < 2:
-            raise ValueError("ocv_soc and ocv_cell_v need the same length, at least 2")
-        if sorted(set(self.ocv_soc)) != sorted(self.ocv_soc):
-            raise ValueError("ocv_soc values must be distinct")
+            raise ValueError(
+                f"ocv_soc ({len(self.ocv_soc)} values) and ocv_cell_v "
+                f"({len(self.ocv_cell_v)} values) need the same length, at least 2"
+            )
+        if any(b <= a for a, b in zip(self.ocv_soc, self.ocv_soc[1:], strict=False)):
+            raise ValueError(f"ocv_soc = {self.ocv_soc} is not allowed: values must increase")
         if self.usable_soc_min >= self.usable_soc_max:
-            raise ValueError("usable_soc_min must be below usable_soc_max")
+            raise ValueError(
+                f"usable_soc_min = {self.usable_soc_min} is not allowed: it must be "
+                f"below usable_soc_max = {self.usable_soc_max}"
+            )
         return self
 
 
@@ -120,7 +126,8 @@ class Sizing(_Model):
 class Simulation(_Model):
     """Numerical settings."""
 
-    torque_split_steps: Annotated[int, Field(ge=2, le=1001)] = 21
+    torque_split_steps: Annotated[int, Field(ge=2, le=1001)] = 5
+    torque_split_refine: Annotated[int, Field(ge=0, le=100)] = 6
     accel_target_kmh: Positive = 100.0
     accel_steps: Annotated[int, Field(ge=10, le=100_000)] = 400
 
@@ -210,7 +217,9 @@ def vehicle_from_dict(data: dict[str, Any], label: str = "vehicle") -> Vehicle:
         raise validation_error(exc, label) from None
 
 
-def validation_error(exc: ValidationError, label: str, root: type[BaseModel] = Vehicle) -> EvptError:
+def validation_error(
+    exc: ValidationError, label: str, root: type[BaseModel] = Vehicle
+) -> EvptError:
     """The first problem of a pydantic error as one line naming field, value and rule."""
     err = exc.errors(include_url=False)[0]
     parts = [str(p) for p in err["loc"]]
@@ -222,6 +231,8 @@ def validation_error(exc: ValidationError, label: str, root: type[BaseModel] = V
     if err["type"] == "missing":
         return EvptError(f"{label}: required field {loc!r} is missing")
     message = err["msg"].removeprefix("Value error, ")
+    if isinstance(err.get("input"), dict):  # a check across fields: its message names them
+        return EvptError(f"{label}: {loc}.{message}" if loc else f"{label}: {message}")
     return invalid(f"{label}: {loc}" if loc else label, err.get("input"), message)
 
 
