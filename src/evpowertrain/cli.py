@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markdown import Markdown
 from rich.table import Table
 
 from evpowertrain.cycles import PACKAGED_CYCLES, load_cycle
@@ -17,8 +18,12 @@ from evpowertrain.errors import EvptError
 from evpowertrain.evaluate import finite_or_none, simulate
 from evpowertrain.vehicle import load_vehicle
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Choose and size battery-electric powertrains.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Choose and size battery-electric powertrains.",
+)
 study_app = typer.Typer(no_args_is_help=True, help="Run a study of the paper.")
 app.add_typer(study_app, name="study")
 console = Console()
@@ -30,19 +35,28 @@ def cycles() -> None:
     table = Table("name", "duration s", "distance km", "max km/h", "description")
     for name, (description, _) in PACKAGED_CYCLES.items():
         c = load_cycle(name)
-        table.add_row(name, f"{c.duration_s:.0f}", f"{c.distance_km:.3f}",
-                      f"{c.max_speed_kmh:.1f}", description)
+        table.add_row(
+            name,
+            f"{c.duration_s:.0f}",
+            f"{c.distance_km:.3f}",
+            f"{c.max_speed_kmh:.1f}",
+            description,
+        )
     console.print(table)
     console.print("Sources and licence: evpowertrain/data/cycles/PROVENANCE.md")
 
 
 @app.command("simulate")
 def simulate_command(
-    vehicle_file: Annotated[Path | None, typer.Argument(help="vehicle TOML (default: LEAF)")] = None,
+    vehicle_file: Annotated[
+        Path | None, typer.Argument(help="vehicle TOML (default: LEAF)")
+    ] = None,
     topology: Annotated[str, typer.Option(help="SM-SA, DM-DA, IWM-SA, IWM-DA or FRONT/REAR")] = "",
     cycle: Annotated[str, typer.Option(help="packaged cycle name or CSV file")] = "cadc",
     range_cycle: Annotated[str, typer.Option(help="cycle for the range")] = "nedc",
-    total_kw: Annotated[float | None, typer.Option(help="total machine power, shared equally")] = None,
+    total_kw: Annotated[
+        float | None, typer.Option(help="total machine power, shared equally")
+    ] = None,
     front_kw: Annotated[float | None, typer.Option(help="rating of each front machine")] = None,
     rear_kw: Annotated[float | None, typer.Option(help="rating of each rear machine")] = None,
     front_ratio: Annotated[float | None, typer.Option(help="front gear ratio (central)")] = None,
@@ -58,9 +72,15 @@ def simulate_command(
     if payload_kg is not None:
         vehicle = vehicle.with_changes(body={"payload_kg": payload_kg})
     design = default_design(
-        vehicle, topology or vehicle.case_study.topology, total_kw=total_kw, front_kw=front_kw,
-        rear_kw=rear_kw, front_ratio=front_ratio, rear_ratio=rear_ratio,
-        cells_series=cells_series, cells_parallel=cells_parallel,
+        vehicle,
+        topology or vehicle.case_study.topology,
+        total_kw=total_kw,
+        front_kw=front_kw,
+        rear_kw=rear_kw,
+        front_ratio=front_ratio,
+        rear_ratio=rear_ratio,
+        cells_series=cells_series,
+        cells_parallel=cells_parallel,
     )
     result = simulate(vehicle, design, cycle, range_cycle)
     if trace:
@@ -89,12 +109,18 @@ def fixed_power_command(
     from evpowertrain.studies import fixed_power
 
     vehicle = load_vehicle(vehicle_file)
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                  console=console, transient=True) as progress:
+    with Progress(
+        SpinnerColumn(),
+        TextColumn("{task.description}"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    ) as progress:
         task = progress.add_task("starting", total=None)
-        result = fixed_power.run(vehicle, out,
-                                 lambda message: progress.update(task, description=message))
-    console.print(result.summary)
+        result = fixed_power.run(
+            vehicle, out, lambda message: progress.update(task, description=message)
+        )
+    console.print(Markdown(result.summary))
     console.print("written: " + ", ".join(str(f) for f in result.files))
 
 

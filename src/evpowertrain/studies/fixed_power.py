@@ -20,11 +20,19 @@ from evpowertrain.vehicle import Vehicle
 #: Paper, Table 4: machines and powertrain mass difference from the LEAF (kg).
 PAPER_TABLE4 = {
     "SM-SA": ("One motor at 80 kW and 64.16 kg", "No motor", "As case study", 0.0),
-    "DM-DA": ("One motor at 40 kW and 42.88 kg", "One motor at 40 kW and 42.88 kg",
-              "30 kg added (rear gearbox)", 51.6),
+    "DM-DA": (
+        "One motor at 40 kW and 42.88 kg",
+        "One motor at 40 kW and 42.88 kg",
+        "30 kg added (rear gearbox)",
+        51.6,
+    ),
     "IWM-SA": ("Two motors each at 40 kW and 42.88 kg", "No motor", "25% reduction", 0.16),
-    "IWM-DA": ("Two motors each at 20 kW and 32.24 kg", "Two motors each at 20 kW and 32.24 kg",
-               "25% reduction", 32.6),
+    "IWM-DA": (
+        "Two motors each at 20 kW and 32.24 kg",
+        "Two motors each at 20 kW and 32.24 kg",
+        "25% reduction",
+        32.6,
+    ),
 }
 #: Paper, Table 5: vehicle mass (kg), 0-100 km/h (s), cost (US$), energy (kWh/100 km).
 PAPER_TABLE5 = {
@@ -42,7 +50,8 @@ PAPER_SMALLEST_KW = 60.0
 class FixedPowerResult:
     table4: pd.DataFrame
     table5: pd.DataFrame
-    smallest_machine_kw: float
+    smallest_machine_kw: float  # SM-SA over `cadc` (motorway 150 km/h)
+    smallest_machine_kw_cadc130: float  # SM-SA over `cadc130` (motorway 130 km/h)
     baseline_range_km: float
     summary: str
     files: list[Path]
@@ -56,15 +65,20 @@ def fixed_power_batch(vehicle: Vehicle) -> DesignBatch:
 def table4(vehicle: Vehicle, batch: DesignBatch) -> pd.DataFrame:
     """Machines, their masses and the powertrain mass difference from the case study."""
     each = sizing.motor_mass_kg(batch.machine_kw, vehicle.sizing)
-    delta = sizing.powertrain_mass_kg(batch, vehicle) - sizing.case_study_powertrain_mass_kg(vehicle)
+    delta = sizing.powertrain_mass_kg(batch, vehicle) - sizing.case_study_powertrain_mass_kg(
+        vehicle
+    )
     rows = []
     for i, name in enumerate(batch.names):
         extra = sizing.extra_gearboxes(batch)[i]
         in_wheel = AxleDrive.IN_WHEEL in batch.drive[i]
-        transmission = ("as case study" if not extra and not in_wheel else
-                        f"{extra * vehicle.sizing.extra_gearbox_mass_kg:g} kg added (rear gearbox)"
-                        if extra else
-                        f"{(1 - vehicle.sizing.in_wheel_mass_factor) * 100:g}% reduction")
+        transmission = (
+            "as case study"
+            if not extra and not in_wheel
+            else f"{extra * vehicle.sizing.extra_gearbox_mass_kg:g} kg added (rear gearbox)"
+            if extra
+            else f"{(1 - vehicle.sizing.in_wheel_mass_factor) * 100:g}% reduction"
+        )
         row = {"topology": name}
         for a, axle in enumerate(("front", "rear")):
             row[f"{axle}_machines"] = int(batch.machines[i, a])
@@ -75,7 +89,8 @@ def table4(vehicle: Vehicle, batch: DesignBatch) -> pd.DataFrame:
         row["mass_diff_kg"] = round(float(delta[i]), 6)
         paper = PAPER_TABLE4.get(name)
         row["paper_front"], row["paper_rear"], row["paper_transmission"] = (
-            paper[:3] if paper else ("", "", ""))
+            paper[:3] if paper else ("", "", "")
+        )
         row["paper_mass_diff_kg"] = paper[3] if paper else np.nan
         rows.append(row)
     return pd.DataFrame(rows)
@@ -83,16 +98,36 @@ def table4(vehicle: Vehicle, batch: DesignBatch) -> pd.DataFrame:
 
 def table5(results: pd.DataFrame) -> pd.DataFrame:
     """Our Table 5 beside the paper's, with the differences and the acceptance checks."""
-    out = results[["topology", "mass_kg", "accel_0_100_s", "cost_usd", "energy_kwh_per_100km",
-                   "energy_terminal_kwh_per_100km", "range_nedc_km", "cycle", "feasible"]].copy()
-    paper = pd.DataFrame.from_dict(PAPER_TABLE5, orient="index",
-                                   columns=["paper_mass_kg", "paper_accel_0_100_s",
-                                            "paper_cost_usd", "paper_energy_kwh_per_100km"])
+    out = results[
+        [
+            "topology",
+            "mass_kg",
+            "accel_0_100_s",
+            "cost_usd",
+            "energy_kwh_per_100km",
+            "energy_terminal_kwh_per_100km",
+            "range_nedc_km",
+            "cycle",
+            "feasible",
+        ]
+    ].copy()
+    paper = pd.DataFrame.from_dict(
+        PAPER_TABLE5,
+        orient="index",
+        columns=[
+            "paper_mass_kg",
+            "paper_accel_0_100_s",
+            "paper_cost_usd",
+            "paper_energy_kwh_per_100km",
+        ],
+    )
     out = out.merge(paper, left_on="topology", right_index=True, how="left")
     out["mass_diff_kg"] = out["mass_kg"] - out["paper_mass_kg"]
     out["accel_diff_s"] = out["accel_0_100_s"] - out["paper_accel_0_100_s"]
     out["cost_diff_pct"] = 100 * (out["cost_usd"] / out["paper_cost_usd"] - 1)
-    out["energy_diff_pct"] = 100 * (out["energy_kwh_per_100km"] / out["paper_energy_kwh_per_100km"] - 1)
+    out["energy_diff_pct"] = 100 * (
+        out["energy_kwh_per_100km"] / out["paper_energy_kwh_per_100km"] - 1
+    )
     out["within_tolerance"] = (
         (out["mass_diff_kg"].abs() <= TOLERANCE["mass_kg"])
         & (out["cost_diff_pct"].abs() <= TOLERANCE["cost_pct"])
@@ -102,8 +137,14 @@ def table5(results: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def smallest_machine_kw(vehicle: Vehicle, topo: str = "SM-SA", cycle: str = "cadc",
-                        lo: float = 5.0, hi: float = 200.0, tol: float = 0.1) -> float:
+def smallest_machine_kw(
+    vehicle: Vehicle,
+    topo: str = "SM-SA",
+    cycle: str = "cadc",
+    lo: float = 5.0,
+    hi: float = 200.0,
+    tol: float = 0.1,
+) -> float:
     """Smallest machine rating (kW, per machine) of `topo`, otherwise sized like the case study,
     that can follow `cycle`; found on a grid and refined by bisection to `tol`."""
     cyc = load_cycle(cycle)
@@ -140,13 +181,20 @@ def operating_points(vehicle: Vehicle, batch: DesignBatch, cycle: str = "cadc") 
         for a, axle in enumerate(("front", "rear")):
             if batch.machines[i, a] == 0:
                 continue
-            frames.append(pd.DataFrame({
-                "topology": name, "axle": axle, "drive": AxleDrive(batch.drive[i, a]).label,
-                "machine_kw": batch.machine_kw[i, a], "time_s": trace["time_s"],
-                "machine_speed_rpm": trace[f"{axle}_machine_speed_rpm"],
-                "machine_torque_nm": trace[f"{axle}_machine_torque_nm"],
-                "machine_efficiency": trace[f"{axle}_machine_efficiency"],
-            }))
+            frames.append(
+                pd.DataFrame(
+                    {
+                        "topology": name,
+                        "axle": axle,
+                        "drive": AxleDrive(batch.drive[i, a]).label,
+                        "machine_kw": batch.machine_kw[i, a],
+                        "time_s": trace["time_s"],
+                        "machine_speed_rpm": trace[f"{axle}_machine_speed_rpm"],
+                        "machine_torque_nm": trace[f"{axle}_machine_torque_nm"],
+                        "machine_efficiency": trace[f"{axle}_machine_efficiency"],
+                    }
+                )
+            )
     return pd.concat(frames, ignore_index=True)
 
 
@@ -164,6 +212,7 @@ def run(vehicle: Vehicle, out_dir: Path, progress=None) -> FixedPowerResult:
     t5 = table5(results)
     step("smallest SM-SA machine that follows the CADC")
     smallest = smallest_machine_kw(vehicle, "SM-SA", "cadc")
+    smallest_130 = smallest_machine_kw(vehicle, "SM-SA", "cadc130")
     step("operating points and figure")
     points = operating_points(vehicle, batch, "cadc")
     files = [out_dir / "table4.csv", out_dir / "table5.csv", out_dir / "operating_points.csv"]
@@ -172,10 +221,10 @@ def run(vehicle: Vehicle, out_dir: Path, progress=None) -> FixedPowerResult:
     points.to_csv(files[2], index=False, float_format="%.6g")
     files += operating_points_figure(vehicle, points, out_dir / "operating_points")
     baseline_range = float(t5.loc[t5["topology"] == "SM-SA", "range_nedc_km"].iloc[0])
-    text = summary_markdown(vehicle, t4, t5, smallest, baseline_range)
+    text = summary_markdown(vehicle, t4, t5, smallest, smallest_130, baseline_range)
     (out_dir / "summary.md").write_text(text)
     files.append(out_dir / "summary.md")
-    return FixedPowerResult(t4, t5, smallest, baseline_range, text, files)
+    return FixedPowerResult(t4, t5, smallest, smallest_130, baseline_range, text, files)
 
 
 def orderings(t5: pd.DataFrame) -> dict[str, bool]:
@@ -188,8 +237,14 @@ def orderings(t5: pd.DataFrame) -> dict[str, bool]:
     }
 
 
-def summary_markdown(vehicle: Vehicle, t4: pd.DataFrame, t5: pd.DataFrame, smallest: float,
-                     baseline_range: float) -> str:
+def summary_markdown(
+    vehicle: Vehicle,
+    t4: pd.DataFrame,
+    t5: pd.DataFrame,
+    smallest: float,
+    smallest_130: float,
+    baseline_range: float,
+) -> str:
     """A short report of the study, with our numbers beside the paper's."""
     lines = [
         "# Fixed-power comparison (paper Tables 4 and 5)",
@@ -203,13 +258,17 @@ def summary_markdown(vehicle: Vehicle, t4: pd.DataFrame, t5: pd.DataFrame, small
         "| --- | --- | --- | --- | ---: | ---: |",
     ]
     for _, r in t4.iterrows():
+
         def axle(prefix: str, row=r) -> str:
             n = row[f"{prefix}_machines"]
             if not n:
                 return "no motor"
             return f"{n} x {row[f'{prefix}_kw']:g} kW at {row[f'{prefix}_machine_mass_kg']:.2f} kg"
-        lines.append(f"| {r.topology} | {axle('front')} | {axle('rear')} | {r.transmission} | "
-                     f"{r.mass_diff_kg:+.2f} | {r.paper_mass_diff_kg:+.2f} |")
+
+        lines.append(
+            f"| {r.topology} | {axle('front')} | {axle('rear')} | {r.transmission} | "
+            f"{r.mass_diff_kg:+.2f} | {r.paper_mass_diff_kg:+.2f} |"
+        )
     lines += [
         "",
         "## Table 5: the four topologies at 80 kW in total",
@@ -223,15 +282,22 @@ def summary_markdown(vehicle: Vehicle, t4: pd.DataFrame, t5: pd.DataFrame, small
             f"| {r.topology} | {r.mass_kg:.1f} ({r.paper_mass_kg:g}) | {r.accel_0_100_s:.2f} "
             f"({r.paper_accel_0_100_s:g}) | {r.cost_usd:.0f} ({r.paper_cost_usd:g}) | "
             f"{r.energy_kwh_per_100km:.2f} ({r.paper_energy_kwh_per_100km:g}) | "
-            f"{'yes' if r.within_tolerance else 'NO'} |")
-    lines += ["", f"Tolerances: mass {TOLERANCE['mass_kg']:g} kg, cost {TOLERANCE['cost_pct']:g} %, "
-              f"0-100 km/h {TOLERANCE['accel_s']:g} s, energy {TOLERANCE['energy_pct']:g} %.", ""]
-    lines += [f"- {claim}: {'holds' if ok else 'does NOT hold'}"
-              for claim, ok in orderings(t5).items()]
+            f"{'yes' if r.within_tolerance else 'NO'} |"
+        )
+    lines += [
+        "",
+        f"Tolerances: mass {TOLERANCE['mass_kg']:g} kg, cost {TOLERANCE['cost_pct']:g} %, "
+        f"0-100 km/h {TOLERANCE['accel_s']:g} s, energy {TOLERANCE['energy_pct']:g} %.",
+        "",
+    ]
+    lines += [
+        f"- {claim}: {'holds' if ok else 'does NOT hold'}" for claim, ok in orderings(t5).items()
+    ]
     lines += [
         f"- Baseline (SM-SA) NEDC range: {baseline_range:.1f} km (Nissan and the paper: 175 km).",
         f"- Smallest SM-SA machine that follows the CADC: {smallest:.1f} kW "
-        f"(the paper found {PAPER_SMALLEST_KW:g} kW).",
+        f"(the paper found {PAPER_SMALLEST_KW:g} kW); over `cadc130`, the CADC with the "
+        f"130 km/h motorway part: {smallest_130:.1f} kW.",
         "",
         "Deviations from the paper and how the model was calibrated: docs/paper-reproduction.md.",
         "",
