@@ -16,8 +16,24 @@ from evpowertrain.topology import PRESETS, AxleDrive, Topology, topology
 from evpowertrain.vehicle import Vehicle, load_vehicle
 
 __all__ = [
-    "PRESETS", "AxleDrive", "AxleSize", "Cycle", "Design", "DesignBatch", "EvptError",
-    "MotorMap", "Topology", "Vehicle", "cycle_names", "default_design", "evaluate",
-    "load_cycle", "load_motor_map", "load_vehicle", "make_cycle", "simulate", "topology",
+    "PRESETS",
+    "AxleDrive",
+    "AxleSize",
+    "Cycle",
+    "Design",
+    "DesignBatch",
+    "EvptError",
+    "MotorMap",
+    "Topology",
+    "Vehicle",
+    "cycle_names",
+    "default_design",
+    "evaluate",
+    "load_cycle",
+    "load_motor_map",
+    "load_vehicle",
+    "make_cycle",
+    "simulate",
+    "topology",
 ]
 __version__ = "0.1.0"

@@ -197,7 +197,9 @@ def _read_columns(path: Path) -> dict[str, list[str]]:
     columns: dict[str, list[str]] = {h: [] for h in header}
     for number, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
-            raise invalid(f"{path.name} line {number}", row, f"{len(header)} comma-separated values")
+            raise invalid(
+                f"{path.name} line {number}", row, f"{len(header)} comma-separated values"
+            )
         for h, cell in zip(header, row, strict=True):
             columns[h].append(cell.strip())
     return columns

@@ -36,11 +36,16 @@ class Design:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "topology", topology(self.topology))
-        for name, drive, size in (("front", self.topology.front, self.front),
-                                  ("rear", self.topology.rear, self.rear)):
+        for name, drive, size in (
+            ("front", self.topology.front, self.front),
+            ("rear", self.topology.rear, self.rear),
+        ):
             if drive == AxleDrive.NONE and size is not None:
-                raise invalid(f"{name} axle", size, f"None: topology {self.topology.name} "
-                              f"does not drive the {name} axle")
+                raise invalid(
+                    f"{name} axle",
+                    size,
+                    f"None: topology {self.topology.name} does not drive the {name} axle",
+                )
             if drive != AxleDrive.NONE and size is None:
                 raise invalid(f"{name} axle", None, "an AxleSize: this axle is driven")
         DesignBatch.from_designs([self])  # validates the numbers
@@ -64,8 +69,13 @@ class DesignBatch:
 
     def __post_init__(self) -> None:
         n = self.drive.shape[0]
-        shapes = {"drive": (n, 2), "machine_kw": (n, 2), "gear_ratio": (n, 2),
-                  "cells_series": (n,), "cells_parallel": (n,)}
+        shapes = {
+            "drive": (n, 2),
+            "machine_kw": (n, 2),
+            "gear_ratio": (n, 2),
+            "cells_series": (n,),
+            "cells_parallel": (n,),
+        }
         for field, shape in shapes.items():
             if getattr(self, field).shape != shape:
                 raise invalid(field, f"shape {getattr(self, field).shape}", f"shape {shape}")
@@ -75,14 +85,22 @@ class DesignBatch:
         in_wheel = self.drive == AxleDrive.IN_WHEEL
         if np.any(in_wheel & (self.gear_ratio != 1.0)):
             i = np.argwhere(in_wheel & (self.gear_ratio != 1.0))[0]
-            raise invalid(f"gear_ratio[{i[0]}][{i[1]}]", float(self.gear_ratio[tuple(i)]),
-                          "1.0: in-wheel machines are direct drive")
+            raise invalid(
+                f"gear_ratio[{i[0]}][{i[1]}]",
+                float(self.gear_ratio[tuple(i)]),
+                "1.0: in-wheel machines are direct drive",
+            )
         _check(self.cells_series, np.ones(n, bool), "cells_series", 1, 10_000, "cells")
         _check(self.cells_parallel, np.ones(n, bool), "cells_parallel", 0.01, 1000, "cells")
         if np.any(self.drive.sum(axis=1) == 0):
             raise EvptError("drive: every design needs at least one driven axle")
-        for arr in (self.drive, self.machine_kw, self.gear_ratio, self.cells_series,
-                    self.cells_parallel):
+        for arr in (
+            self.drive,
+            self.machine_kw,
+            self.gear_ratio,
+            self.cells_series,
+            self.cells_parallel,
+        ):
             arr.setflags(write=False)
 
     def __len__(self) -> int:
@@ -94,8 +112,12 @@ class DesignBatch:
         sizes = [[d.front or AxleSize(0.0), d.rear or AxleSize(0.0)] for d in designs]
         return cls(
             drive=drive.reshape(-1, 2),
-            machine_kw=np.array([[s.machine_kw for s in row] for row in sizes], float).reshape(-1, 2),
-            gear_ratio=np.array([[s.gear_ratio for s in row] for row in sizes], float).reshape(-1, 2),
+            machine_kw=np.array([[s.machine_kw for s in row] for row in sizes], float).reshape(
+                -1, 2
+            ),
+            gear_ratio=np.array([[s.gear_ratio for s in row] for row in sizes], float).reshape(
+                -1, 2
+            ),
             cells_series=np.array([d.cells_series for d in designs], dtype=float),
             cells_parallel=np.array([d.cells_parallel for d in designs], dtype=float),
             names=tuple(d.topology.name for d in designs),
@@ -115,9 +137,12 @@ class DesignBatch:
     ) -> DesignBatch:
         """Designs of one topology from broadcastable arrays (values of undriven axles ignored)."""
         topo = topology(topo)
-        arrays = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in
-                                       (front_kw, rear_kw, front_ratio, rear_ratio,
-                                        cells_series, cells_parallel)))
+        arrays = np.broadcast_arrays(
+            *(
+                np.asarray(x, dtype=float)
+                for x in (front_kw, rear_kw, front_ratio, rear_ratio, cells_series, cells_parallel)
+            )
+        )
         fkw, rkw, fr, rr, cs, cp = (np.atleast_1d(a) for a in arrays)
         n = fkw.size
         drive = np.tile(np.array([topo.front, topo.rear], dtype=np.int64), (n, 1))
@@ -129,11 +154,18 @@ class DesignBatch:
 
     def design(self, i: int) -> Design:
         """Design `i` as a `Design`."""
-        topo = topology(self.names[i]) if self.names[i] else Topology(*map(AxleDrive, self.drive[i]))
-        sizes = [AxleSize(float(self.machine_kw[i, a]), float(self.gear_ratio[i, a]))
-                 if self.drive[i, a] != AxleDrive.NONE else None for a in (0, 1)]
-        return Design(topo, sizes[0], sizes[1], int(self.cells_series[i]),
-                      float(self.cells_parallel[i]))
+        topo = (
+            topology(self.names[i]) if self.names[i] else Topology(*map(AxleDrive, self.drive[i]))
+        )
+        sizes = [
+            AxleSize(float(self.machine_kw[i, a]), float(self.gear_ratio[i, a]))
+            if self.drive[i, a] != AxleDrive.NONE
+            else None
+            for a in (0, 1)
+        ]
+        return Design(
+            topo, sizes[0], sizes[1], int(self.cells_series[i]), float(self.cells_parallel[i])
+        )
 
     @property
     def machines(self) -> np.ndarray:
@@ -144,19 +176,21 @@ class DesignBatch:
         """The design variables as a tidy table, one row per design."""
         driven = self.drive != AxleDrive.NONE
         central = self.drive == AxleDrive.CENTRAL
-        return pd.DataFrame({
-            "topology": list(self.names),
-            "front_drive": [AxleDrive(v).label for v in self.drive[:, 0]],
-            "rear_drive": [AxleDrive(v).label for v in self.drive[:, 1]],
-            "front_machines": self.machines[:, 0],
-            "rear_machines": self.machines[:, 1],
-            "front_kw": np.where(driven[:, 0], self.machine_kw[:, 0], np.nan),
-            "rear_kw": np.where(driven[:, 1], self.machine_kw[:, 1], np.nan),
-            "front_ratio": np.where(central[:, 0], self.gear_ratio[:, 0], np.nan),
-            "rear_ratio": np.where(central[:, 1], self.gear_ratio[:, 1], np.nan),
-            "cells_series": self.cells_series,
-            "cells_parallel": self.cells_parallel,
-        })
+        return pd.DataFrame(
+            {
+                "topology": list(self.names),
+                "front_drive": [AxleDrive(v).label for v in self.drive[:, 0]],
+                "rear_drive": [AxleDrive(v).label for v in self.drive[:, 1]],
+                "front_machines": self.machines[:, 0],
+                "rear_machines": self.machines[:, 1],
+                "front_kw": np.where(driven[:, 0], self.machine_kw[:, 0], np.nan),
+                "rear_kw": np.where(driven[:, 1], self.machine_kw[:, 1], np.nan),
+                "front_ratio": np.where(central[:, 0], self.gear_ratio[:, 0], np.nan),
+                "rear_ratio": np.where(central[:, 1], self.gear_ratio[:, 1], np.nan),
+                "cells_series": self.cells_series,
+                "cells_parallel": self.cells_parallel,
+            }
+        )
 
 
 def _check(values: np.ndarray, where: np.ndarray, field: str, lo: float, hi: float, unit: str):
@@ -165,7 +199,9 @@ def _check(values: np.ndarray, where: np.ndarray, field: str, lo: float, hi: flo
     if bad.size:
         idx = tuple(bad[0])
         at = "][".join(str(i) for i in idx)
-        raise invalid(f"{field}[{at}]", float(values[idx]), f"a number from {lo:g} to {hi:g} {unit}".rstrip())
+        raise invalid(
+            f"{field}[{at}]", float(values[idx]), f"a number from {lo:g} to {hi:g} {unit}".rstrip()
+        )
 
 
 def default_design(
@@ -193,5 +229,10 @@ def default_design(
             continue
         gear = (ratio or cs.gear_ratio) if drive == AxleDrive.CENTRAL else 1.0
         sizes.append(AxleSize(kw or per_machine, gear))
-    return Design(topo, sizes[0], sizes[1], cells_series or cs.cells_series,
-                  cells_parallel or cs.cells_parallel)
+    return Design(
+        topo,
+        sizes[0],
+        sizes[1],
+        cells_series or cs.cells_series,
+        cells_parallel or cs.cells_parallel,
+    )

@@ -50,22 +50,31 @@ def operating_points_figure(vehicle: Vehicle, points: pd.DataFrame, path: Path) 
         motor_map = vehicle.in_wheel_map if drive == "in-wheel" else vehicle.central_map
         kw = float(first["machine_kw"].iloc[0])
         rpm, torque, eta, env_rpm, env_t = map_efficiency_grid(motor_map, kw)
-        filled = ax.contourf(rpm, torque, eta, levels=EFFICIENCY_LEVELS + [1.0], cmap="viridis",
-                             extend="min")
+        filled = ax.contourf(
+            rpm, torque, eta, levels=EFFICIENCY_LEVELS + [1.0], cmap="viridis", extend="min"
+        )
         ax.plot(env_rpm, env_t, "k-", lw=1.2)
         ax.plot(env_rpm, -env_t, "k-", lw=1.2)
         for axle, marker, colour in (("front", "o", "tab:red"), ("rear", "x", "tab:orange")):
             pts = sel[sel["axle"] == axle]
             if len(pts):
                 label = f"{axle}: {pts['machine_kw'].iloc[0]:g} kW {pts['drive'].iloc[0]}"
-                ax.scatter(pts["machine_speed_rpm"], pts["machine_torque_nm"], s=4, c=colour,
-                           marker=marker, alpha=0.5, label=label, linewidths=0.5)
+                ax.scatter(
+                    pts["machine_speed_rpm"],
+                    pts["machine_torque_nm"],
+                    s=4,
+                    c=colour,
+                    marker=marker,
+                    alpha=0.5,
+                    label=label,
+                    linewidths=0.5,
+                )
         ax.set_title(f"{topo}: {motor_map.name}, {kw:g} kW per machine", fontsize=9)
         ax.set_xlabel("machine speed (rpm)")
         ax.set_ylabel("machine torque (N m)")
         ax.legend(loc="upper right", fontsize=7, markerscale=3)
         fig.colorbar(filled, ax=ax, label="efficiency")
-    for ax in list(axes.flat)[len(topologies):]:
+    for ax in list(axes.flat)[len(topologies) :]:
         ax.set_visible(False)
     fig.tight_layout()
     written = []
