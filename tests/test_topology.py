@@ -1,0 +1,30 @@
+"""Topologies as two axle drives."""
+
+import pytest
+
+from evpowertrain import PRESETS, AxleDrive, EvptError, topology
+
+
+def test_presets_are_the_papers_four():
+    assert PRESETS["SM-SA"].axles == (AxleDrive.CENTRAL, AxleDrive.NONE)
+    assert PRESETS["DM-DA"].axles == (AxleDrive.CENTRAL, AxleDrive.CENTRAL)
+    assert PRESETS["IWM-SA"].axles == (AxleDrive.IN_WHEEL, AxleDrive.NONE)
+    assert PRESETS["IWM-DA"].axles == (AxleDrive.IN_WHEEL, AxleDrive.IN_WHEEL)
+    assert [PRESETS[n].machines for n in PRESETS] == [1, 2, 2, 4]
+
+
+def test_front_rear_spelling_and_preset_equivalence():
+    assert topology("central/none") is PRESETS["SM-SA"]
+    assert topology("sm-sa") is PRESETS["SM-SA"]
+    mixed = topology("central/in-wheel")
+    assert mixed.axles == (AxleDrive.CENTRAL, AxleDrive.IN_WHEEL) and mixed.machines == 3
+    assert topology("none/central").driven_axles == 1
+
+
+def test_unknown_topology_suggests():
+    with pytest.raises(EvptError, match="Did you mean 'SM-SA'"):
+        topology("SM-SB")
+    with pytest.raises(EvptError, match="axle drive 'hub'"):
+        topology("hub/none")
+    with pytest.raises(EvptError, match="at least one axle"):
+        topology("none/none")
