@@ -71,6 +71,12 @@ def timed(call, min_seconds: float) -> tuple[int, float]:
 
 
 def measure(n_designs: int, min_seconds: float, with_fastsim: bool) -> dict:
+    # FASTSim first, on a quiet machine, before numba's worker threads exist.
+    fastsim = None
+    if with_fastsim:
+        from fastsim_udds import fastsim_udds_steps_per_s
+
+        fastsim = fastsim_udds_steps_per_s(min_seconds)
     vehicle = evpt.load_vehicle()
     cadc, nedc, udds = (evpt.load_cycle(c) for c in ("cadc", "nedc", "udds"))
     result: dict = {"designs_per_s": {}}
@@ -93,10 +99,7 @@ def measure(n_designs: int, min_seconds: float, with_fastsim: bool) -> dict:
 
     result["fastsim_steps_per_s"] = None
     result["ratio_to_fastsim"] = None
-    if with_fastsim:
-        from fastsim_udds import fastsim_udds_steps_per_s
-
-        fastsim = fastsim_udds_steps_per_s(min_seconds)
+    if fastsim:
         result["fastsim_steps_per_s"] = round(fastsim["steps_per_s"])
         result["ratio_to_fastsim"] = round(result["steps_per_s"] / fastsim["steps_per_s"], 1)
         result["ratio_one_thread_to_fastsim"] = round(
