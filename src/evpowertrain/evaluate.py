@@ -165,11 +165,11 @@ def failure_reason(run: engine.CycleRun, i: int) -> str:
     if code == engine.OK:
         return ""
     k = int(run.fail_step[i])
-    t = float(run.cycle.time_s[k])
-    v = float(run.cycle.speed_mps[k + 1] * KMH_PER_MPS)
+    t0, t1 = (float(t) for t in run.cycle.time_s[k : k + 2])
+    v0, v1 = (float(v) * KMH_PER_MPS for v in run.cycle.speed_mps[k : k + 2])
     value = float(run.values[i, engine.FAIL_VALUE])
     limit = float(run.values[i, engine.FAIL_LIMIT])
-    where = f"at t = {t:g} s ({v:.1f} km/h) of {run.cycle.name}"
+    where = f"in the step t = {t0:g}-{t1:g} s ({v0:.1f}-{v1:.1f} km/h) of {run.cycle.name}"
     if code == engine.TORQUE:
         return f"machine torque {value:.1f} N m needed, above its limit {limit:.1f} N m, {where}"
     if code == engine.AXLES_TORQUE:

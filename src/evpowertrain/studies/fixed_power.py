@@ -165,8 +165,10 @@ def smallest_machine_kw(
     while high - low > tol:
         mid = np.linspace(low, high, 9)
         ok = follows(mid)
-        high = mid[int(np.argmax(ok))]
-        low = mid[int(np.argmax(ok)) - 1]
+        first = int(np.argmax(ok))  # mid[-1] == high follows, so there is one
+        if first == 0:  # feasibility is not monotonic in kW here: keep the bracket's top
+            break
+        high, low = mid[first], mid[first - 1]
     return float(high)
 
 
