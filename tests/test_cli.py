@@ -82,14 +82,22 @@ def _motoring_only(raw):
 @pytest.mark.parametrize(
     ("case", "needle"),
     [
-        ("negative mass", "body.kerb_mass_kg = -5.0"),
+        ("negative mass", "body.kerb_mass_kg = -5 is not allowed"),
         ("unknown topology", "topology 'XM-SA' is not recognised"),
         ("unknown cycle", "cycle 'artemis' is not recognised"),
-        ("decreasing time", "time_s at row 3"),
+        ("decreasing time", "time_s at line 4"),
         ("map with NaN", "loss_w[3][4]"),
         ("map without generating half", "generating half is missing"),
         ("malformed TOML", "malformed TOML"),
         ("unknown key", "Did you mean 'body.payload_kg'"),
+        ("misspelt section", "key 'bodyy' is not recognised"),
+        ("infinite payload", "body.payload_kg = inf is not allowed"),
+        ("zero power", "machine_kw[0][front] = 0 is not allowed"),
+        ("option for an undriven axle", "rear_kw = 50 is not allowed"),
+        ("not a number", "Invalid value for '--total-kw'"),
+        ("unknown option", "No such option: --bogus"),
+        ("trace into a missing folder", "--trace = "),
+        ("cycle name in capitals", "Did you mean 'cadc'"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(tmp_path, case, needle):
@@ -113,6 +121,14 @@ def test_bad_input_is_one_line_exit_2(tmp_path, case, needle):
         ],
         "malformed TOML": lambda: [_write(tmp_path / "v.toml", "[body\nmass = 3\n")],
         "unknown key": lambda: [_vehicle_with(tmp_path, "payload_kg = 0.0", "payload_kgs = 0.0")],
+        "misspelt section": lambda: [_vehicle_with(tmp_path, "[body]", "[bodyy]")],
+        "infinite payload": lambda: ["--payload-kg", "inf"],
+        "zero power": lambda: ["--total-kw", "0"],
+        "option for an undriven axle": lambda: ["--topology", "SM-SA", "--rear-kw", "50"],
+        "not a number": lambda: ["--total-kw", "abc"],
+        "unknown option": lambda: ["--bogus"],
+        "trace into a missing folder": lambda: ["--trace", str(tmp_path / "no" / "t.csv")],
+        "cycle name in capitals": lambda: ["--cycle", "CADC"],
     }[case]()
     done = evpt("simulate", *args)
     assert done.returncode == 2, (done.stdout, done.stderr)

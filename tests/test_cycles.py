@@ -65,10 +65,15 @@ def test_user_csv_with_mps_and_grade(tmp_path):
 @pytest.mark.parametrize(
     ("body", "needle"),
     [
-        ("time_s,speed_kmh\n0,0\n2,1\n1,2\n", "time_s at row 3"),
-        ("time_s,speed_kmh\n0,0\n1,-1\n2,0\n", "speed at row 2"),
+        ("time_s,speed_kmh\n0,0\n2,1\n1,2\n", "time_s at line 4"),
+        ("time_s,speed_kmh\n0,0\n1,-1\n2,0\n", "speed at line 3"),
+        ("time_s,speed_kmh,grade\n0,0,0\n1,1,0\n2,0,0\n", "column = 'grade'"),
+        ("time_s,speed_kmh,speed_mps\n0,0,0\n1,1,1\n2,0,0\n", "not both"),
+        ("time_s,speed_kmh\n0,0\n1,0\n2,0\n", "a cycle that moves"),
+        ("time_s,speed_kmh\n0,0\n", "samples = 1"),
+        ("", "samples = 0"),
         ("time_s,speed_kmh\n0,0\n1,nan\n2,0\n", "finite"),
-        ("time_s,velocity\n0,0\n1,1\n2,0\n", "speed_kmh or speed_mps"),
+        ("time_s,velocity\n0,0\n1,1\n2,0\n", "column = 'velocity'"),
         ("time_s,speed_kmh\n0,0\n1,abc\n2,0\n", "'abc'"),
     ],
 )
@@ -85,3 +90,14 @@ def test_unknown_cycle_name_lists_closest_match():
         load_cycle("nedcc")
     message = str(info.value)
     assert "Did you mean 'nedc'" in message and "wltc3b" in message
+
+
+def test_csv_saved_by_excel_with_a_byte_order_mark(tmp_path):
+    path = tmp_path / "excel.csv"
+    path.write_bytes("time_s,speed_kmh\r\n0,0\r\n1,3.6\r\n2,0\r\n".encode("utf-8-sig"))
+    assert load_cycle(str(path)).max_speed_kmh == pytest.approx(3.6)
+
+
+def test_make_cycle_counts_samples_from_1():
+    with pytest.raises(EvptError, match="speed at sample 2"):
+        make_cycle("x", [0.0, 1.0, 2.0], [0.0, -1.0, 0.0])

@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 import evpowertrain as evpt
 from evpowertrain import engine
 from evpowertrain.evaluate import engine_inputs
+from evpowertrain.motor_map import envelope_torque_nm
 
 TOPOLOGIES = [
     "SM-SA",
@@ -43,6 +44,7 @@ def cycles(draw):
         speed.append(min(max(speed[-1] + a * h, 0.0), 38.0))
     grade = draw(st.lists(st.floats(-0.06, 0.06), min_size=n + 1, max_size=n + 1))
     time = np.concatenate([[0.0], np.cumsum(dt)])
+    assume(max(speed) > 0.0)  # a cycle must move
     return evpt.make_cycle("random", time, np.array(speed), np.array(grade))
 
 
@@ -131,16 +133,85 @@ def test_overspeed_is_infeasible(leaf):
 
 
 def test_tiny_battery_runs_out(leaf):
-    row = evpt.evaluate(leaf, evpt.default_design(leaf, "SM-SA", cells_parallel=0.05)).iloc[0]
+    # 96 x 0.3 cells of 33.1 Ah hold 3.5 kWh (10-90 %: less), where the CADC takes 8.5 kWh;
+    # the pack resistance 96 x 1.6 mOhm / 0.3 = 0.51 Ohm still gives the power.
+    row = evpt.evaluate(leaf, evpt.default_design(leaf, "SM-SA", cells_parallel=0.3)).iloc[0]
     assert not row.feasible
-    assert "battery" in row.infeasible_reason
+    assert "battery empty" in row.infeasible_reason
 
 
-def test_trace_matches_batch_result(leaf):
+def test_power_the_pack_cannot_deliver_is_infeasible_at_that_step(leaf):
+    # 12 cells in series, 1 in parallel: OCV about 47 V, R = 12 x 1.6 mOhm = 19.2 mOhm, so at
+    # most V^2 / 4R = 47^2 / 0.0768 = 29 kW (eq. 13 has no real root above it), while the
+    # 80 kW machine wants more at the first hard acceleration, long before 0.4 kWh is used.
+    design = evpt.default_design(leaf, "SM-SA", cells_series=12, cells_parallel=1)
+    run_ = run(leaf, design, evpt.load_cycle("cadc"))
+    assert run_.status[0] == engine.BATTERY_POWER
+    row = evpt.evaluate(leaf, design).iloc[0]
+    assert "eq. 13 has no real root" in row.infeasible_reason
+    assert 25_000 < run_.column("fail_limit")[0] < 32_000
+
+
+def test_trace_and_batch_give_the_same_numbers(leaf):
+    batch = evpt.DesignBatch.from_designs(
+        [
+            evpt.default_design(leaf, "SM-SA"),
+            evpt.default_design(leaf, "DM-DA", front_kw=60, rear_kw=20, rear_ratio=6.0),
+            evpt.default_design(leaf, "central/in-wheel", front_kw=40, rear_kw=20),
+        ]
+    )
+    cycle = evpt.load_cycle("wltc3b")
+    inputs = engine_inputs(leaf, batch)
+    together = engine.run_cycle(inputs, cycle)
+    for i in range(len(batch)):
+        raw, traced = engine.trace_cycle(inputs, i, cycle)
+        np.testing.assert_allclose(traced.values[0], together.values[i], rtol=1e-12, atol=1e-9)
+        power = raw[:, engine.TRACE_COLUMNS.index("battery_power_w")]
+        assert float((power * np.diff(cycle.time_s)).sum()) == pytest.approx(
+            together.column("terminal_j")[i], rel=1e-12
+        )
+
+
+def test_eq21_braking_split_follows_the_ratings_in_the_engine(leaf):
+    # DM-DA with 60 kW front and 20 kW rear: braking torque at the wheels splits 0.75 / 0.25
+    # wherever neither axle's machines are at their generating limit (no friction braking).
+    design = evpt.default_design(leaf, "DM-DA", front_kw=60, rear_kw=20)
+    trace = evpt.simulate(leaf, design, "nedc").trace
+    braking = trace[
+        (trace["wheel_torque_nm"] < -50)
+        & (trace["front_friction_brake_w"] == 0)
+        & (trace["rear_friction_brake_w"] == 0)
+    ]
+    assert len(braking) > 20
+    ratio, eta = leaf.case_study.gear_ratio, leaf.gearbox.efficiency
+    front_wheel = braking["front_machine_torque_nm"] * ratio / eta  # inverse of eq. (5), braking
+    np.testing.assert_allclose(front_wheel / braking["wheel_torque_nm"], 0.75, rtol=1e-9)
+    assert (braking["front_share"] == 0.75).all()
+
+
+def test_regeneration_beyond_the_generating_envelope_goes_to_friction(leaf):
+    # A 20 kW SM-SA machine cannot take the NEDC's hardest braking: the rest is friction, and
+    # the machine sits on its generating envelope there.
+    design = evpt.default_design(leaf, "SM-SA", total_kw=20)
+    trace = evpt.simulate(leaf, design, "nedc").trace
+    clipped = trace[trace["front_friction_brake_w"] > 1.0]
+    assert len(clipped) > 0
+    m = leaf.central_map
+    peak = m.peak_torque_nm * 20.0 / m.rated_power_kw
+    for _, step in clipped.iterrows():
+        limit = envelope_torque_nm(
+            m.envelope_generating, step["front_machine_speed_rad_s"], peak, m.max_speed_rad_s
+        )
+        assert step["front_machine_torque_nm"] in (pytest.approx(limit, rel=1e-6), 0.0)
+
+
+def test_trace_summary_and_energy_balance(leaf):
     design = evpt.default_design(leaf, "DM-DA")
     sim = evpt.simulate(leaf, design, "cadc_urban")
     trace = sim.trace
-    terminal = float((trace["battery_power_w"] * trace["dt_s"]).sum())
-    assert terminal == pytest.approx(sim.energy_j["terminal_j"], rel=1e-12)
     assert trace["front_share"].between(0, 1).all()
+    assert trace["front_machine_efficiency"].between(0, 1).all()
+    assert (trace["status"] == "ok").all()
     assert sim.summary["feasible"]
+    with pytest.raises(evpt.EvptError, match="one design"):
+        evpt.simulate(leaf, evpt.DesignBatch.from_designs([design, design]))

@@ -106,7 +106,7 @@ def test_bad_values_are_one_line_errors_naming_the_field(leaf, section, change, 
         leaf.with_changes(**{section: change})
     message = str(info.value)
     assert needle in message and "\n" not in message
-    assert str(list(change.values())[0]) in message
+    assert f"{list(change.values())[0]:g}" in message
 
 
 def test_with_changes_keeps_the_rest(leaf):

@@ -14,7 +14,7 @@ from rich.table import Table
 
 from evpowertrain.cycles import PACKAGED_CYCLES, load_cycle
 from evpowertrain.design import default_design
-from evpowertrain.errors import EvptError
+from evpowertrain.errors import EvptError, invalid
 from evpowertrain.evaluate import finite_or_none, simulate
 from evpowertrain.vehicle import load_vehicle
 
@@ -68,6 +68,8 @@ def simulate_command(
     trace: Annotated[Path | None, typer.Option(help="write the time-series trace CSV")] = None,
 ) -> None:
     """Simulate one design: energy, range, 0-100 km/h, mass, cost and feasibility."""
+    if trace is not None and (trace.is_dir() or not trace.parent.is_dir()):
+        raise invalid("--trace", str(trace), "a CSV file path in an existing folder")
     vehicle = load_vehicle(vehicle_file)
     if payload_kg is not None:
         vehicle = vehicle.with_changes(body={"payload_kg": payload_kg})
@@ -127,7 +129,26 @@ def fixed_power_command(
 def main() -> None:
     """Entry point: user errors become one line on stderr and exit status 2."""
     try:
-        app()
+        code = app(standalone_mode=False)
     except EvptError as exc:
-        Console(stderr=True).print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
-        sys.exit(2)
+        _fail(str(exc))
+    except OSError as exc:  # an output path that cannot be written
+        _fail(f"{exc.filename or 'file'}: {exc.strerror or exc}")
+    except typer.Abort:
+        _fail("aborted")
+    except Exception as exc:
+        # Typer's usage errors (unknown option, bad value, missing argument) carry exit code
+        # 2 and a message; typer >= 0.26 vendors click, so they are matched by that shape.
+        if getattr(exc, "exit_code", None) == 2 and hasattr(exc, "format_message"):
+            ctx = getattr(exc, "ctx", None)
+            hint = f" (try '{ctx.command_path} --help')" if ctx is not None else ""
+            _fail(f"{exc.format_message()}{hint}")
+        raise
+    sys.exit(code if isinstance(code, int) else 0)
+
+
+def _fail(message: str) -> None:
+    Console(stderr=True).print(
+        f"error: {' '.join(message.split())}", markup=False, highlight=False, soft_wrap=True
+    )
+    sys.exit(2)

@@ -82,6 +82,10 @@ class Cycle:
         return v_mean, accel, dt, grade
 
 
+#: Columns a cycle CSV may have.
+CSV_COLUMNS = ("time_s", "speed_kmh", "speed_mps", "grade_percent")
+
+
 def cycle_names() -> list[str]:
     """Names of the packaged cycles."""
     return list(PACKAGED_CYCLES)
@@ -108,8 +112,13 @@ def read_cycle_csv(path: Path, name: str | None = None) -> Cycle:
     """Read and validate a cycle CSV file (columns as in `load_cycle`)."""
     columns = _read_columns(path)
     label = path.name
+    unknown = sorted(set(columns) - set(CSV_COLUMNS))
+    if unknown:
+        raise invalid(f"{label} column", unknown[0], f"one of {', '.join(CSV_COLUMNS)}")
     if "time_s" not in columns:
         raise invalid(f"{label} columns", sorted(columns), "must include 'time_s'")
+    if "speed_kmh" in columns and "speed_mps" in columns:
+        raise invalid(f"{label} columns", sorted(columns), "speed_kmh or speed_mps, not both")
     if "speed_kmh" in columns:
         speed_mps = _floats(columns["speed_kmh"], f"{label} speed_kmh") / KMH_PER_MPS
     elif "speed_mps" in columns:
@@ -121,7 +130,9 @@ def read_cycle_csv(path: Path, name: str | None = None) -> Cycle:
         grade = _floats(columns["grade_percent"], f"{label} grade_percent") / 100.0
     else:
         grade = np.zeros_like(time_s)
-    return make_cycle(name or path.stem, time_s, speed_mps, grade, source=str(path))
+    return make_cycle(
+        name or path.stem, time_s, speed_mps, grade, source=str(path), _row=("line", 2)
+    )
 
 
 def make_cycle(
@@ -132,8 +143,11 @@ def make_cycle(
     *,
     description: str = "",
     source: str = "",
+    _row: tuple[str, int] = ("sample", 1),
 ) -> Cycle:
-    """Validate arrays and build a `Cycle` (grade as rise/run, default flat)."""
+    """Validate arrays and build a `Cycle` (grade as rise/run, default flat). The cycle must
+    move: a trace with no distance has no energy per km."""
+    word, first = _row
     time_s = np.asarray(time_s, dtype=float)
     speed_mps = np.asarray(speed_mps, dtype=float)
     grade = np.zeros_like(time_s) if grade is None else np.asarray(grade, dtype=float)
@@ -144,22 +158,29 @@ def make_cycle(
     for label, arr in (("time_s", time_s), ("speed", speed_mps), ("grade", grade)):
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
-            raise invalid(f"{name} {label} at row {bad[0] + 1}", arr[bad[0]], "a finite number")
+            raise invalid(
+                f"{name} {label} at {word} {bad[0] + first}", arr[bad[0]], "a finite number"
+            )
     steps = np.diff(time_s)
     if np.any(steps <= 0):
         k = int(np.flatnonzero(steps <= 0)[0])
         raise invalid(
-            f"{name} time_s at row {k + 2}",
+            f"{name} time_s at {word} {k + 1 + first}",
             float(time_s[k + 1]),
             f"strictly greater than the previous time {time_s[k]:g} s",
         )
     if np.any(speed_mps < 0):
         k = int(np.flatnonzero(speed_mps < 0)[0])
-        raise invalid(f"{name} speed at row {k + 1}", float(speed_mps[k]), "speed >= 0")
+        raise invalid(f"{name} speed at {word} {k + first}", float(speed_mps[k]), "speed >= 0")
     if np.any(np.abs(grade) > 0.5):
         k = int(np.flatnonzero(np.abs(grade) > 0.5)[0])
-        raise invalid(f"{name} grade at row {k + 1}", float(grade[k] * 100), "|grade| <= 50 %")
-    return Cycle(name, time_s, speed_mps, grade, description=description, source=source)
+        raise invalid(
+            f"{name} grade at {word} {k + first}", float(grade[k] * 100), "|grade| <= 50 %"
+        )
+    cycle = Cycle(name, time_s, speed_mps, grade, description=description, source=source)
+    if cycle.distance_km <= 0.0:
+        raise invalid(f"{name} distance", "0 km", "a cycle that moves (some speed > 0)")
+    return cycle
 
 
 def _packaged(name: str) -> Cycle:
@@ -186,13 +207,13 @@ def _packaged(name: str) -> Cycle:
 
 def _read_columns(path: Path) -> dict[str, list[str]]:
     try:
-        with path.open(newline="") as handle:
+        with path.open(newline="", encoding="utf-8-sig") as handle:  # Excel writes a BOM
             rows = list(csv.reader(handle))
     except (OSError, UnicodeDecodeError) as exc:
         raise invalid("cycle file", str(path), f"a readable CSV text file ({exc})") from None
     rows = [row for row in rows if row and any(cell.strip() for cell in row)]
     if len(rows) < 3:
-        raise invalid(f"{path.name} rows", len(rows) - 1, "a header and at least 2 samples")
+        raise invalid(f"{path.name} samples", max(len(rows) - 1, 0), "a header and at least 2")
     header = [cell.strip() for cell in rows[0]]
     columns: dict[str, list[str]] = {h: [] for h in header}
     for number, row in enumerate(rows[1:], start=2):

@@ -79,18 +79,40 @@ class DesignBatch:
         for field, shape in shapes.items():
             if getattr(self, field).shape != shape:
                 raise invalid(field, f"shape {getattr(self, field).shape}", f"shape {shape}")
+        if len(self.names) != n:
+            raise invalid("names", f"{len(self.names)} names", f"one name per design ({n})")
+        known = np.isin(self.drive, [d.value for d in AxleDrive])
+        if not known.all():
+            i = tuple(np.argwhere(~known)[0])
+            raise invalid(
+                f"drive[{i[0]}][{i[1]}]",
+                int(self.drive[i]),
+                "0 (none), 1 (central) or 2 (in-wheel)",
+            )
         driven = self.drive != AxleDrive.NONE
+        idle = ~driven & ((self.machine_kw != 0.0) | (self.gear_ratio != 1.0))
+        if idle.any():
+            i = tuple(np.argwhere(idle)[0])
+            raise invalid(
+                f"machine_kw[{i[0]}][{i[1]}], gear_ratio[{i[0]}][{i[1]}]",
+                (float(self.machine_kw[i]), float(self.gear_ratio[i])),
+                "(0, 1) on an undriven axle",
+            )
         _check(self.machine_kw, driven, "machine_kw", 0.1, 2000.0, "kW")
         _check(self.gear_ratio, driven, "gear_ratio", 0.1, 100.0, "")
         in_wheel = self.drive == AxleDrive.IN_WHEEL
         if np.any(in_wheel & (self.gear_ratio != 1.0)):
             i = np.argwhere(in_wheel & (self.gear_ratio != 1.0))[0]
             raise invalid(
-                f"gear_ratio[{i[0]}][{i[1]}]",
+                f"gear_ratio[{i[0]}][{('front', 'rear')[i[1]]}]",
                 float(self.gear_ratio[tuple(i)]),
                 "1.0: in-wheel machines are direct drive",
             )
         _check(self.cells_series, np.ones(n, bool), "cells_series", 1, 10_000, "cells")
+        fractional = self.cells_series != np.round(self.cells_series)
+        if fractional.any():
+            i = int(np.argmax(fractional))
+            raise invalid(f"cells_series[{i}]", float(self.cells_series[i]), "a whole number")
         _check(self.cells_parallel, np.ones(n, bool), "cells_parallel", 0.01, 1000, "cells")
         if np.any(self.drive.sum(axis=1) == 0):
             raise EvptError("drive: every design needs at least one driven axle")
@@ -130,13 +152,28 @@ class DesignBatch:
         *,
         front_kw=0.0,
         rear_kw=0.0,
-        front_ratio=1.0,
-        rear_ratio=1.0,
+        front_ratio=None,
+        rear_ratio=None,
         cells_series=96,
         cells_parallel=2.0,
     ) -> DesignBatch:
-        """Designs of one topology from broadcastable arrays (values of undriven axles ignored)."""
+        """Designs of one topology from broadcastable arrays: machine kW per machine, gear
+        ratios (needed on central axles), cells in series and parallel. Values given for
+        undriven axles, and ratios for in-wheel axles, are ignored."""
         topo = topology(topo)
+        for name, drive, ratio in (
+            ("front_ratio", topo.front, front_ratio),
+            ("rear_ratio", topo.rear, rear_ratio),
+        ):
+            if drive == AxleDrive.CENTRAL and ratio is None:
+                raise invalid(
+                    name,
+                    None,
+                    f"a gear ratio: {topo.name} has a central machine on "
+                    f"the {name.split('_')[0]} axle",
+                )
+        front_ratio = 1.0 if front_ratio is None else front_ratio
+        rear_ratio = 1.0 if rear_ratio is None else rear_ratio
         arrays = np.broadcast_arrays(
             *(
                 np.asarray(x, dtype=float)
@@ -198,7 +235,7 @@ def _check(values: np.ndarray, where: np.ndarray, field: str, lo: float, hi: flo
     bad = np.argwhere(where & ~ok)
     if bad.size:
         idx = tuple(bad[0])
-        at = "][".join(str(i) for i in idx)
+        at = f"{idx[0]}][{('front', 'rear')[idx[1]]}" if len(idx) == 2 else str(idx[0])
         raise invalid(
             f"{field}[{at}]", float(values[idx]), f"a number from {lo:g} to {hi:g} {unit}".rstrip()
         )
@@ -221,18 +258,28 @@ def default_design(
     central axle, and its battery. This is the paper's fixed-80 kW comparison (Tables 4-5)."""
     topo = topology(topo)
     cs = vehicle.case_study
-    per_machine = (total_kw or cs.machine_kw) / topo.machines
+    per_machine = (cs.machine_kw if total_kw is None else total_kw) / topo.machines
     sizes = []
-    for drive, kw, ratio in ((topo.front, front_kw, front_ratio), (topo.rear, rear_kw, rear_ratio)):
+    for axle, drive, kw, ratio in (
+        ("front", topo.front, front_kw, front_ratio),
+        ("rear", topo.rear, rear_kw, rear_ratio),
+    ):
         if drive == AxleDrive.NONE:
+            for option, value in ((f"{axle}_kw", kw), (f"{axle}_ratio", ratio)):
+                if value is not None:
+                    raise invalid(
+                        option, value, f"unset: {topo.name} does not drive the {axle} axle"
+                    )
             sizes.append(None)
             continue
-        gear = (ratio or cs.gear_ratio) if drive == AxleDrive.CENTRAL else 1.0
-        sizes.append(AxleSize(kw or per_machine, gear))
+        if drive == AxleDrive.IN_WHEEL and ratio is not None:
+            raise invalid(f"{axle}_ratio", ratio, "unset: in-wheel machines are direct drive")
+        gear = (cs.gear_ratio if ratio is None else ratio) if drive == AxleDrive.CENTRAL else 1.0
+        sizes.append(AxleSize(per_machine if kw is None else kw, gear))
     return Design(
         topo,
         sizes[0],
         sizes[1],
-        cells_series or cs.cells_series,
-        cells_parallel or cs.cells_parallel,
+        cs.cells_series if cells_series is None else cells_series,
+        cs.cells_parallel if cells_parallel is None else cells_parallel,
     )

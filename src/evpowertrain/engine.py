@@ -302,6 +302,7 @@ def _fail(d, k, code, value, limit, status, fail_step, values):
         values[d, FAIL_LIMIT] = limit
     if excess > values[d, VIOLATION]:
         values[d, VIOLATION] = excess
+    return code
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -461,6 +462,7 @@ def _simulate_design(
     )
     for k in range(v_mean.shape[0]):
         step = dt[k]
+        step_code = OK  # the last failure found at this step (for the trace)
         if v_mean[k] <= 0.0 and accel[k] == 0.0 and not record:
             electric = standstill_w
             e_machine += standstill_w * step
@@ -482,9 +484,9 @@ def _simulate_design(
             if may_overspeed:  # eq. (4) at the step's top speed
                 w_peak = wheel_speed_rad_s(v_peak[k], r)
                 if driven_f and w_peak * g_f > wm_f * (1.0 + 1e-12):
-                    _fail(d, k, SPEED, w_peak * g_f, wm_f, status, fail_step, values)
+                    step_code = _fail(d, k, SPEED, w_peak * g_f, wm_f, status, fail_step, values)
                 if driven_r and w_peak * g_r > wm_r * (1.0 + 1e-12):
-                    _fail(d, k, SPEED, w_peak * g_r, wm_r, status, fail_step, values)
+                    step_code = _fail(d, k, SPEED, w_peak * g_r, wm_r, status, fail_step, values)
 
             # Wheel torque of each axle.
             share = 1.0 if driven_f else 0.0
@@ -512,7 +514,9 @@ def _simulate_design(
                     loss_r,
                 )  # eq. (20)
                 if not feasible:
-                    _fail(d, k, AXLES_TORQUE, t_wheel, cap_f + cap_r, status, fail_step, values)
+                    step_code = _fail(
+                        d, k, AXLES_TORQUE, t_wheel, cap_f + cap_r, status, fail_step, values
+                    )
             elif t_wheel < 0.0 and both:
                 share = brake_share[d]  # eq. (21)
             axle_torque[0] = share * t_wheel
@@ -536,7 +540,7 @@ def _simulate_design(
                 if tw >= 0.0:
                     limit = envelope_torque_nm(mot_f if a == 0 else mot_r, speed, peak_t, limit_w)
                     if torque > limit * (1.0 + 1e-9):
-                        _fail(d, k, TORQUE, torque, limit, status, fail_step, values)
+                        step_code = _fail(d, k, TORQUE, torque, limit, status, fail_step, values)
                         torque = limit
                     loss = n * loss_in_cell_w(loss_map, row, frac, torque, peak_t, limit_w)
                 else:
@@ -575,7 +579,9 @@ def _simulate_design(
         ocv = pack_ocv_v(soc, ocv_soc, ocv_cell, cells_series)
         disc = power_discriminant(p_bat, ocv, r_bat)
         if disc < 0.0:
-            _fail(d, k, BATTERY_POWER, p_bat, ocv * ocv / (4.0 * r_bat), status, fail_step, values)
+            step_code = _fail(
+                d, k, BATTERY_POWER, p_bat, ocv * ocv / (4.0 * r_bat), status, fail_step, values
+            )
             p_bat = ocv * ocv / (4.0 * r_bat)
         current = terminal_current_a(p_bat, ocv, r_bat)
         e_cells += ocv * current * step
@@ -584,9 +590,9 @@ def _simulate_design(
         e_aux += aux_w * step
         soc = soc_after(soc, current, step, charge)
         if soc < 0.0:
-            _fail(d, k, DEPLETED, -soc, 0.0, status, fail_step, values)
+            step_code = _fail(d, k, DEPLETED, -soc, 0.0, status, fail_step, values)
         elif soc > 1.0:
-            _fail(d, k, OVERCHARGED, soc, 1.0, status, fail_step, values)
+            step_code = _fail(d, k, OVERCHARGED, soc, 1.0, status, fail_step, values)
         if record:
             trace[k, 0] = force
             trace[k, 1] = t_wheel
@@ -598,7 +604,7 @@ def _simulate_design(
             trace[k, 19] = ocv - current * r_bat
             trace[k, 20] = soc
             trace[k, 21] = current * current * r_bat
-            trace[k, 22] = status[d]
+            trace[k, 22] = step_code
     values[d, E_CELLS] = e_cells
     values[d, E_TERMINAL] = e_terminal
     values[d, E_KINETIC] = e_kinetic

@@ -17,6 +17,7 @@ from evpowertrain import engine, sizing
 from evpowertrain.battery import pack_resistance_ohm, usable_energy_j
 from evpowertrain.cycles import KMH_PER_MPS, Cycle, load_cycle
 from evpowertrain.design import Design, DesignBatch
+from evpowertrain.errors import invalid
 from evpowertrain.motor_map import RPM_PER_RAD_S, efficiency_from_loss
 from evpowertrain.topology import AxleDrive
 from evpowertrain.torque_split import brake_front_share
@@ -143,7 +144,9 @@ def metrics_table(vehicle, batch, inputs, main, ranged, accel_s, accel_status, r
     range_per_km = ranged.column("cells_j") / J_PER_KWH / ranged.cycle.distance_km
     range_ok = ranged.status == engine.OK
     with np.errstate(divide="ignore", invalid="ignore"):
-        table[f"range_{ranged.cycle.name}_km"] = np.where(range_ok, usable / range_per_km, np.nan)
+        # A range cycle that returns energy (downhill) has no limit: the range is infinite.
+        distance = np.where(range_per_km > 0.0, usable / range_per_km, np.inf)
+        table[f"range_{ranged.cycle.name}_km"] = np.where(range_ok, distance, np.nan)
     table["accel_0_100_s"] = accel_s
     table["feasible"] = ok & range_ok & (accel_status == engine.OK)
     table["violation"] = np.maximum(main.column("violation"), ranged.column("violation"))
@@ -218,6 +221,8 @@ def simulate(
 ) -> Simulation:
     """Simulate one design with a full time-series trace."""
     batch = as_batch(design)
+    if len(batch) != 1:
+        raise invalid("design", f"{len(batch)} designs", "one design (evaluate() takes many)")
     cycle = as_cycle(cycle)
     summary = evaluate(vehicle, batch, cycle, range_cycle).iloc[0].to_dict()
     inputs = engine_inputs(vehicle, batch)

@@ -153,14 +153,15 @@ def electric_power_w(torque_nm, speed_rad_s, loss_w):
 def efficiency_from_loss(mech_power_w, loss_w):
     """Efficiency (0-1) from mechanical power and loss: motoring P/(P+L), generating (|P|-L)/|P|.
 
-    Where the mechanical power is zero the efficiency is undefined and returned as 0.
+    Where the mechanical power is zero, or a generating machine loses more than it takes in
+    (it draws power while braking), no efficiency exists and 0 is returned.
     """
     p = np.abs(np.asarray(mech_power_w, dtype=float))
     loss = np.asarray(loss_w, dtype=float)
     motoring = np.asarray(mech_power_w) >= 0
     with np.errstate(divide="ignore", invalid="ignore"):
         eta = np.where(motoring, p / (p + loss), (p - loss) / p)
-    return np.where(p > 0, eta, 0.0)
+    return np.where(p > 0, np.clip(eta, 0.0, 1.0), 0.0)
 
 
 def load_motor_map(path: str | Path) -> MotorMap:

@@ -26,7 +26,7 @@ Fraction = Annotated[float, Field(gt=0, le=1)]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Body(_Model):
@@ -147,6 +147,18 @@ class Vehicle(_Model):
     sources: dict[str, str] = Field(default_factory=dict)
     base_dir: str = Field(default="", description="folder that relative map paths start from")
 
+    @model_validator(mode="after")
+    def _glider_has_mass(self) -> Vehicle:
+        from evpowertrain.sizing import case_study_powertrain_mass_kg  # sizing needs Vehicle
+
+        powertrain = case_study_powertrain_mass_kg(self)
+        if self.body.kerb_mass_kg <= powertrain:
+            raise ValueError(
+                f"body.kerb_mass_kg = {self.body.kerb_mass_kg:g} is not allowed: it must exceed "
+                f"the case study's powertrain mass, {powertrain:.2f} kg (eq. 22 glider mass > 0)"
+            )
+        return self
+
     @cached_property
     def central_map(self) -> MotorMap:
         """The central machine's map, as loaded from its file."""
@@ -221,7 +233,9 @@ def validation_error(
     exc: ValidationError, label: str, root: type[BaseModel] = Vehicle
 ) -> EvptError:
     """The first problem of a pydantic error as one line naming field, value and rule."""
-    err = exc.errors(include_url=False)[0]
+    errors = exc.errors(include_url=False)
+    # An unknown key first: a misspelt section also makes its real name "missing".
+    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     parts = [str(p) for p in err["loc"]]
     loc = ".".join(parts)
     if err["type"] == "extra_forbidden":
