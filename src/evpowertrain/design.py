@@ -15,6 +15,8 @@ import pandas as pd
 from evpowertrain.errors import EvptError, invalid
 from evpowertrain.topology import AxleDrive, Topology, topology
 
+DRIVE_LABELS = np.array([d.label for d in AxleDrive], dtype=object)
+
 
 @dataclass(frozen=True)
 class AxleSize:
@@ -216,15 +218,15 @@ class DesignBatch:
         return pd.DataFrame(
             {
                 "topology": list(self.names),
-                "front_drive": [AxleDrive(v).label for v in self.drive[:, 0]],
-                "rear_drive": [AxleDrive(v).label for v in self.drive[:, 1]],
+                "front_drive": DRIVE_LABELS[self.drive[:, 0]],
+                "rear_drive": DRIVE_LABELS[self.drive[:, 1]],
                 "front_machines": self.machines[:, 0],
                 "rear_machines": self.machines[:, 1],
                 "front_kw": np.where(driven[:, 0], self.machine_kw[:, 0], np.nan),
                 "rear_kw": np.where(driven[:, 1], self.machine_kw[:, 1], np.nan),
                 "front_ratio": np.where(central[:, 0], self.gear_ratio[:, 0], np.nan),
                 "rear_ratio": np.where(central[:, 1], self.gear_ratio[:, 1], np.nan),
-                "cells_series": self.cells_series,
+                "cells_series": self.cells_series.astype(np.int64),
                 "cells_parallel": self.cells_parallel,
             }
         )

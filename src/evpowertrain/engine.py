@@ -547,10 +547,11 @@ def _simulate_design(
                     limit = envelope_torque_nm(env_gen[map_id[d, a]], speed, peak_t, limit_w)
                     torque = max(torque, limit)  # the rest goes to the friction brakes
                     loss = n * loss_in_cell_w(loss_map, row, frac, torque, peak_t, limit_w)
-                    idle = n * loss_in_cell_w(loss_map, row, frac, 0.0, peak_t, limit_w)
-                    if n * torque * speed + loss > idle:  # regenerating would cost more than
-                        torque = 0.0  # letting the machine spin
-                        loss = idle
+                    if n * torque * speed + loss > 0.0:  # draws power while braking: would
+                        idle = n * loss_in_cell_w(loss_map, row, frac, 0.0, peak_t, limit_w)
+                        if n * torque * speed + loss > idle:  # spinning idle cost less?
+                            torque = 0.0
+                            loss = idle
                     # Braking torque the machines do not take (>= 0 up to rounding, clamped).
                     friction = max(
                         0.0,
