@@ -438,6 +438,7 @@ def _simulate_design(
     wm_f, wm_r = w_max[d, 0], w_max[d, 1]
     loss_f, loss_r = loss_maps[map_id[d, 0]], loss_maps[map_id[d, 1]]
     mot_f, mot_r = env_mot[map_id[d, 0]], env_mot[map_id[d, 1]]
+    gen_f, gen_r = env_gen[map_id[d, 0]], env_gen[map_id[d, 1]]
     driven_f = n_f > 0
     driven_r = n_r > 0
     both = driven_f and driven_r
@@ -524,18 +525,20 @@ def _simulate_design(
 
             electric = 0.0
             for a in range(2):
-                n = machines[d, a]
+                n = n_f if a == 0 else n_r
                 tw = axle_torque[a]
                 if n == 0:
                     if tw < 0.0:
                         e_friction += -tw * w_wheel * step
                     continue
                 loss_map = loss_f if a == 0 else loss_r
-                peak_t = t_peak[d, a]
-                limit_w = w_max[d, a]
-                speed = machine_speed_rad_s(w_wheel, ratio[d, a])  # eq. (4)
+                peak_t = tp_f if a == 0 else tp_r
+                limit_w = wm_f if a == 0 else wm_r
+                gear = g_f if a == 0 else g_r
+                eff = e_f if a == 0 else e_r
+                speed = machine_speed_rad_s(w_wheel, gear)  # eq. (4)
                 row, frac = speed_cell(loss_map, min(speed, limit_w), limit_w)
-                torque = machine_torque_nm(tw / n, ratio[d, a], eta[d, a])  # eq. (5)
+                torque = machine_torque_nm(tw / n, gear, eff)  # eq. (5)
                 friction = 0.0
                 if tw >= 0.0:
                     limit = envelope_torque_nm(mot_f if a == 0 else mot_r, speed, peak_t, limit_w)
@@ -544,7 +547,7 @@ def _simulate_design(
                         torque = limit
                     loss = n * loss_in_cell_w(loss_map, row, frac, torque, peak_t, limit_w)
                 else:
-                    limit = envelope_torque_nm(env_gen[map_id[d, a]], speed, peak_t, limit_w)
+                    limit = envelope_torque_nm(gen_f if a == 0 else gen_r, speed, peak_t, limit_w)
                     torque = max(torque, limit)  # the rest goes to the friction brakes
                     loss = n * loss_in_cell_w(loss_map, row, frac, torque, peak_t, limit_w)
                     if n * torque * speed + loss > 0.0:  # draws power while braking: would
@@ -555,11 +558,10 @@ def _simulate_design(
                     # Braking torque the machines do not take (>= 0 up to rounding, clamped).
                     friction = max(
                         0.0,
-                        (wheel_torque_from_machine_nm(n * torque, ratio[d, a], eta[d, a]) - tw)
-                        * w_wheel,
+                        (wheel_torque_from_machine_nm(n * torque, gear, eff) - tw) * w_wheel,
                     )
                 shaft = n * torque * speed
-                wheel = wheel_torque_from_machine_nm(n * torque, ratio[d, a], eta[d, a]) * w_wheel
+                wheel = wheel_torque_from_machine_nm(n * torque, gear, eff) * w_wheel
                 gear_loss = shaft - wheel
                 power = shaft + loss  # eq. (6)
                 electric += power
