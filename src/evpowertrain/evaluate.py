@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -113,7 +114,9 @@ def evaluate(
 
     Energy is drawn from the cells at open-circuit voltage (kWh/100 km), so the battery's
     internal loss counts; `energy_terminal_kwh_per_100km` is at the terminals. Range is the
-    usable energy (`battery.usable_soc_min..max`) over the range cycle's energy per km.
+    usable energy (`battery.usable_soc_min..max`) over the range cycle's energy per km, in
+    column `range_<cycle name>_km` (`range_nedc_km` by default); infinite where the range
+    cycle returns energy (downhill).
     """
     batch = as_batch(designs)
     cycle, range_cycle = as_cycle(cycle), as_cycle(range_cycle)
@@ -146,7 +149,8 @@ def metrics_table(vehicle, batch, inputs, main, ranged, accel_s, accel_status, r
     with np.errstate(divide="ignore", invalid="ignore"):
         # A range cycle that returns energy (downhill) has no limit: the range is infinite.
         distance = np.where(range_per_km > 0.0, usable / range_per_km, np.inf)
-        table[f"range_{ranged.cycle.name}_km"] = np.where(range_ok, distance, np.nan)
+        key = re.sub(r"\W+", "_", ranged.cycle.name.lower()).strip("_")  # a column name
+        table[f"range_{key}_km"] = np.where(range_ok, distance, np.nan)
     table["accel_0_100_s"] = accel_s
     table["feasible"] = ok & range_ok & (accel_status == engine.OK)
     table["violation"] = np.maximum(main.column("violation"), ranged.column("violation"))
