@@ -189,6 +189,19 @@ def test_eq21_braking_split_follows_the_ratings_in_the_engine(leaf):
     assert (braking["front_share"] == 0.75).all()
 
 
+def test_braking_front_bias_overrides_eq21_when_the_rear_is_larger(leaf):
+    # 20 kW front, 60 kW rear: eq. (21) gives the front 0.25 of the braking torque; with the
+    # front bias of a braking-stability rule (0.5) the front takes half.
+    design = evpt.default_design(leaf, "DM-DA", front_kw=20, rear_kw=60)
+    printed = evpt.simulate(leaf, design, "nedc").trace
+    biased = evpt.simulate(
+        leaf.with_changes(simulation={"brake_min_front_share": 0.5}), design, "nedc"
+    ).trace
+    braking = printed["wheel_torque_nm"] < 0
+    assert (printed.loc[braking, "front_share"] == 0.25).all()
+    assert (biased.loc[braking, "front_share"] == 0.5).all()
+
+
 def test_regeneration_beyond_the_generating_envelope_goes_to_friction(leaf):
     # A 20 kW SM-SA machine cannot take the NEDC's hardest braking: the rest is friction, and
     # the machine sits on its generating envelope there.

@@ -39,7 +39,10 @@ def engine_inputs(vehicle: Vehicle, batch: DesignBatch) -> engine.EngineInputs:
     rating = batch.machines * batch.machine_kw
     share = np.where(rating[:, 1] == 0, 1.0, 0.0)
     both = (rating > 0).all(axis=1)
-    share[both] = brake_front_share(rating[both, 0], rating[both, 1])
+    share[both] = np.maximum(  # eq. (21), with an optional front bias
+        brake_front_share(rating[both, 0], rating[both, 1]),
+        vehicle.simulation.brake_min_front_share,
+    )
     full = np.full(n, 1.0)
     return engine.EngineInputs(
         mass_kg=sizing.vehicle_mass_kg(batch, vehicle) + body.payload_kg,

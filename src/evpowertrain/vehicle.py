@@ -124,8 +124,12 @@ class Sizing(_Model):
 
 
 class Simulation(_Model):
-    """Numerical settings."""
+    """Control and numerical settings."""
 
+    # Eq. (21) gives the front axle phi_F / (phi_F + phi_R) of the braking torque; the paper
+    # says this keeps front braking >= rear, which holds only when phi_F >= phi_R. Set 0.5 to
+    # enforce that (a braking-stability rule); 0 applies eq. (21) as printed.
+    brake_min_front_share: Annotated[float, Field(ge=0, le=1)] = 0.0
     torque_split_steps: Annotated[int, Field(ge=2, le=1001)] = 5
     torque_split_refine: Annotated[int, Field(ge=0, le=100)] = 6
     accel_target_kmh: Positive = 100.0
