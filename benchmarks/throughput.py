@@ -13,7 +13,9 @@ Vehicle-cycle steps per second: the SM-SA batch over UDDS through the engine alo
 all cores and on one thread. FASTSim (`pip install fastsim==3.1.0`, or the `bench` extra)
 simulates its packaged 2016 Nissan Leaf over UDDS in the same process; see fastsim_udds.py.
 FASTSim runs one vehicle on one thread, so `ratio_one_thread_to_fastsim` is the
-like-for-like figure and `ratio_to_fastsim` what a user of this machine gets.
+like-for-like figure and `ratio_to_fastsim` what a user of this machine gets. On Linux,
+`cpu_steal_share` is the share of CPU time the hypervisor took away during the run: on a
+shared virtual machine the figures are only comparable between runs with little steal.
 """
 
 from __future__ import annotations
@@ -70,7 +72,19 @@ def timed(call, min_seconds: float) -> tuple[int, float]:
             return calls, seconds
 
 
+def cpu_times() -> tuple[float, float] | None:
+    """(all, steal) CPU jiffies from /proc/stat, or None off Linux. Steal is time the
+    hypervisor gave this virtual machine's CPUs to someone else."""
+    try:
+        fields = Path("/proc/stat").read_text().splitlines()[0].split()[1:]
+    except OSError:
+        return None
+    values = [float(v) for v in fields]
+    return sum(values[:8]), values[7] if len(values) > 7 else 0.0
+
+
 def measure(n_designs: int, min_seconds: float, with_fastsim: bool) -> dict:
+    before = cpu_times()
     # FASTSim first, on a quiet machine, before numba's worker threads exist.
     fastsim = None
     if with_fastsim:
@@ -108,6 +122,9 @@ def measure(n_designs: int, min_seconds: float, with_fastsim: bool) -> dict:
         result["fastsim"] = {
             k: fastsim[k] for k in ("fastsim_version", "vehicle", "cycle", "steps")
         }
+    after = cpu_times()
+    if before and after and after[0] > before[0]:
+        result["cpu_steal_share"] = round((after[1] - before[1]) / (after[0] - before[0]), 3)
     result["batch_designs"] = n_designs
     result["feasible_share"] = feasible_share
     result["machine"] = {
@@ -146,6 +163,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{result['machine']['numba_threads']} threads, "
         f"{result['steps_per_s_one_thread']:,} on one"
     )
+    if "cpu_steal_share" in result:
+        print(
+            f"CPU time taken by the hypervisor during the run (steal): "
+            f"{100 * result['cpu_steal_share']:.0f} %"
+        )
     if result["fastsim_steps_per_s"]:
         print(
             f"FASTSim {result['fastsim']['fastsim_version']} (UDDS, one vehicle): "
