@@ -28,3 +28,32 @@ def test_unknown_topology_suggests():
         topology("hub/none")
     with pytest.raises(EvptError, match="at least one axle"):
         topology("none/none")
+
+
+def test_design_batch_refuses_what_it_cannot_mean():
+    import numpy as np
+
+    from evpowertrain import DesignBatch, EvptError
+
+    def batch(
+        drive=((1, 0),), kw=((80.0, 0.0),), ratio=((7.9, 1.0),), series=(96.0,), names=("x",)
+    ):
+        return DesignBatch(
+            np.array(drive),
+            np.array(kw, float),
+            np.array(ratio, float),
+            np.array(series),
+            np.array([2.0]),
+            names,
+        )
+
+    batch()  # a valid SM-SA design
+    for kwargs, needle in [
+        ({"drive": ((3, 0),)}, "drive[0][front] = 3"),
+        ({"kw": ((80.0, float("nan")),)}, "[0][rear]"),
+        ({"series": (96.5,)}, "cells_series[0] = 96.5"),
+        ({"names": ("x", "y")}, "one name per design"),
+        ({"kw": ((0.0, 0.0),)}, "machine_kw[0][front] = 0"),
+    ]:
+        with pytest.raises(EvptError, match=needle.replace("[", r"\[").replace("]", r"\]")):
+            batch(**kwargs)

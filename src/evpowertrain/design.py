@@ -16,6 +16,7 @@ from evpowertrain.errors import EvptError, invalid
 from evpowertrain.topology import AxleDrive, Topology, topology
 
 DRIVE_LABELS = np.array([d.label for d in AxleDrive], dtype=object)
+AXLES = ("front", "rear")
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,7 @@ class DesignBatch:
         if not known.all():
             i = tuple(np.argwhere(~known)[0])
             raise invalid(
-                f"drive[{i[0]}][{i[1]}]",
+                f"drive[{i[0]}][{AXLES[i[1]]}]",
                 int(self.drive[i]),
                 "0 (none), 1 (central) or 2 (in-wheel)",
             )
@@ -96,9 +97,9 @@ class DesignBatch:
         if idle.any():
             i = tuple(np.argwhere(idle)[0])
             raise invalid(
-                f"machine_kw[{i[0]}][{i[1]}], gear_ratio[{i[0]}][{i[1]}]",
+                f"machine_kw, gear_ratio [{i[0]}][{AXLES[i[1]]}]",
                 (float(self.machine_kw[i]), float(self.gear_ratio[i])),
-                "(0, 1) on an undriven axle",
+                "(0, 1): that axle is not driven",
             )
         _check(self.machine_kw, driven, "machine_kw", 0.1, 2000.0, "kW")
         _check(self.gear_ratio, driven, "gear_ratio", 0.1, 100.0, "")
@@ -106,7 +107,7 @@ class DesignBatch:
         if np.any(in_wheel & (self.gear_ratio != 1.0)):
             i = np.argwhere(in_wheel & (self.gear_ratio != 1.0))[0]
             raise invalid(
-                f"gear_ratio[{i[0]}][{('front', 'rear')[i[1]]}]",
+                f"gear_ratio[{i[0]}][{AXLES[i[1]]}]",
                 float(self.gear_ratio[tuple(i)]),
                 "1.0: in-wheel machines are direct drive",
             )
@@ -237,7 +238,7 @@ def _check(values: np.ndarray, where: np.ndarray, field: str, lo: float, hi: flo
     bad = np.argwhere(where & ~ok)
     if bad.size:
         idx = tuple(bad[0])
-        at = f"{idx[0]}][{('front', 'rear')[idx[1]]}" if len(idx) == 2 else str(idx[0])
+        at = f"{idx[0]}][{AXLES[idx[1]]}" if len(idx) == 2 else str(idx[0])
         raise invalid(
             f"{field}[{at}]", float(values[idx]), f"a number from {lo:g} to {hi:g} {unit}".rstrip()
         )
