@@ -1,8 +1,9 @@
 """Topologies as two axle drives."""
 
+import numpy as np
 import pytest
 
-from evpowertrain import PRESETS, AxleDrive, EvptError, topology
+from evpowertrain import PRESETS, AxleDrive, DesignBatch, EvptError, topology
 
 
 def test_presets_are_the_papers_four():
@@ -31,10 +32,6 @@ def test_unknown_topology_suggests():
 
 
 def test_design_batch_refuses_what_it_cannot_mean():
-    import numpy as np
-
-    from evpowertrain import DesignBatch, EvptError
-
     def batch(
         drive=((1, 0),), kw=((80.0, 0.0),), ratio=((7.9, 1.0),), series=(96.0,), names=("x",)
     ):
