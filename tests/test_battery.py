@@ -2,17 +2,19 @@
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from evpowertrain.battery import (
     pack_capacity_kwh,
+    pack_ocv_uniform_v,
     pack_ocv_v,
     pack_resistance_ohm,
     power_discriminant,
     soc_after,
     terminal_current_a,
     terminal_voltage_v,
+    uniform_ocv_table,
     usable_energy_j,
 )
 
@@ -109,3 +111,25 @@ def test_usable_energy_leaf_table():
     assert usable_energy_j(96, 2, 33.1, OCV_SOC, OCV_V, 0.0, 1.0) == pytest.approx(
         88621637.07, rel=1e-9
     )
+
+
+def test_uniform_ocv_table_is_the_tables_own_interpolation():
+    # The LEAF table's SOCs are multiples of 0.01, so 101 nodes carry it exactly.
+    table = uniform_ocv_table(OCV_SOC, OCV_V)
+    assert table.size == 101
+    for soc in np.linspace(-0.05, 1.05, 2001):
+        assert pack_ocv_uniform_v(soc, table, 96) == pytest.approx(
+            pack_ocv_v(soc, OCV_SOC, OCV_V, 96), rel=1e-13
+        )
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(0.001, 0.999), min_size=1, max_size=8, unique=True))
+def test_uniform_ocv_table_of_an_unaligned_table_is_close(inner):
+    soc = np.array(sorted({0.0, *inner, 1.0}))
+    assume(np.all(np.diff(soc) > 1e-3))
+    volts = 3.0 + 1.2 * np.sqrt(soc)  # slopes up to 1.2 / (2 sqrt(0.001)) = 19 V per unit SOC
+    table = uniform_ocv_table(soc, volts)
+    for x in np.linspace(0.0, 1.0, 501):
+        # Within (slope change) x h / 4 with h = 1e-5: below 1e-4 V here.
+        assert abs(pack_ocv_uniform_v(x, table, 1) - pack_ocv_v(x, soc, volts, 1)) < 1e-4

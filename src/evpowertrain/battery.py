@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -25,6 +26,39 @@ def pack_ocv_v(soc, ocv_soc, ocv_cell_v, cells_series):
         j += 1
     slope = (ocv_cell_v[j] - ocv_cell_v[j - 1]) / (ocv_soc[j] - ocv_soc[j - 1])
     return (ocv_cell_v[j - 1] + (soc - ocv_soc[j - 1]) * slope) * cells_series
+
+
+def uniform_ocv_table(ocv_soc, ocv_cell_v, max_nodes: int = 100_000) -> np.ndarray:
+    """See `_uniform_ocv_table`; cached, as every batch of a vehicle uses the same table."""
+    table = _uniform_ocv_table(tuple(map(float, ocv_soc)), tuple(map(float, ocv_cell_v)), max_nodes)
+    return table.copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _uniform_ocv_table(ocv_soc, ocv_cell_v, max_nodes: int) -> np.ndarray:
+    """The cell OCV curve (V) resampled on N + 1 evenly spaced SOCs over [0, 1], for
+    `pack_ocv_uniform_v`.
+
+    N is the smallest number up to `max_nodes` that puts every SOC of the table on a node (100
+    for SOCs given to 0.01), so that linear interpolation in the resampled curve is the table's
+    own to rounding; a table with no such N is resampled on `max_nodes` + 1 nodes, within
+    (largest slope change) x (1 / max_nodes) / 4 of it.
+    """
+    soc = np.asarray(ocv_soc, dtype=float)
+    scaled = np.arange(1, max_nodes + 1)[:, None] * soc[None, :]
+    exact = np.all(np.abs(scaled - np.round(scaled)) < 1e-9, axis=1)
+    n = int(np.argmax(exact)) + 1 if exact.any() else max_nodes
+    return np.interp(np.linspace(0.0, 1.0, n + 1), soc, np.asarray(ocv_cell_v, dtype=float))
+
+
+@njit(cache=True)
+def pack_ocv_uniform_v(soc, table, cells_series):
+    """Eq. (14) from a uniform OCV table (`uniform_ocv_table`): no search, one multiply (the
+    engine's form of `pack_ocv_v`; SOC outside [0, 1] is held at the ends)."""
+    n = table.size - 1
+    x = min(max(soc, 0.0), 1.0) * n
+    i = min(int(x), n - 1)
+    return (table[i] + (x - i) * (table[i + 1] - table[i])) * cells_series
 
 
 @njit(cache=True)

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit, prange
 
 from evpowertrain.battery import (
-    pack_ocv_v,
+    pack_ocv_uniform_v,
     power_discriminant,
     soc_after,
     terminal_current_a,
@@ -142,8 +142,7 @@ class EngineInputs:
     capacity_c: np.ndarray
     resistance_ohm: np.ndarray
     initial_soc: np.ndarray
-    ocv_soc: np.ndarray
-    ocv_cell_v: np.ndarray
+    ocv_table: np.ndarray
     split_steps: int
     split_refine: int
     accel_target_mps: float
@@ -182,8 +181,7 @@ class EngineInputs:
             self.capacity_c,
             self.resistance_ohm,
             self.initial_soc,
-            self.ocv_soc,
-            self.ocv_cell_v,
+            self.ocv_table,
             self.split_steps,
             self.split_refine,
         )
@@ -328,8 +326,7 @@ def _simulate_batch(
     capacity,
     r_pack,
     soc0,
-    ocv_soc,
-    ocv_cell,
+    ocv_table,
     split_steps,
     split_refine,
     v_mean,
@@ -368,8 +365,7 @@ def _simulate_batch(
             capacity,
             r_pack,
             soc0,
-            ocv_soc,
-            ocv_cell,
+            ocv_table,
             split_steps,
             split_refine,
             v_mean,
@@ -410,8 +406,7 @@ def _simulate_design(
     capacity,
     r_pack,
     soc0,
-    ocv_soc,
-    ocv_cell,
+    ocv_table,
     split_steps,
     split_refine,
     v_mean,
@@ -579,7 +574,7 @@ def _simulate_design(
 
         # Battery, eq. (8)-(13).
         p_bat = electric + aux_w
-        ocv = pack_ocv_v(soc, ocv_soc, ocv_cell, cells_series)
+        ocv = pack_ocv_uniform_v(soc, ocv_table, cells_series)
         disc = power_discriminant(p_bat, ocv, r_bat)
         if disc < 0.0:
             step_code = _fail(

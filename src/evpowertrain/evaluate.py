@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from evpowertrain import engine, sizing
-from evpowertrain.battery import pack_resistance_ohm, usable_energy_j
+from evpowertrain.battery import pack_resistance_ohm, uniform_ocv_table, usable_energy_j
 from evpowertrain.cycles import KMH_PER_MPS, Cycle, load_cycle
 from evpowertrain.design import Design, DesignBatch
 from evpowertrain.errors import invalid
@@ -68,8 +68,7 @@ def engine_inputs(vehicle: Vehicle, batch: DesignBatch) -> engine.EngineInputs:
             bat.cell_resistance_ohm, batch.cells_series, batch.cells_parallel
         ),
         initial_soc=full * bat.initial_soc,
-        ocv_soc=np.asarray(bat.ocv_soc, dtype=float),
-        ocv_cell_v=np.asarray(bat.ocv_cell_v, dtype=float),
+        ocv_table=uniform_ocv_table(bat.ocv_soc, bat.ocv_cell_v),
         split_steps=vehicle.simulation.torque_split_steps,
         split_refine=vehicle.simulation.torque_split_refine,
         accel_target_mps=vehicle.simulation.accel_target_kmh / KMH_PER_MPS,
