@@ -46,7 +46,7 @@ def test_inverse_both_directions():
 
 
 @given(
-    wheel=st.floats(-5000.0, 5000.0),
+    wheel=st.floats(-5000.0, 5000.0, allow_subnormal=False),  # a subnormal can round to -0
     ratio=st.floats(1.0, 12.0),
     eta=st.floats(0.8, 1.0),
 )
