@@ -122,14 +122,20 @@ def speed_cell(loss, speed_rad_s, max_speed_rad_s):
 @njit(cache=True)
 def loss_in_cell_w(loss, i, fx, torque_nm, peak_torque_nm, max_speed_rad_s):
     """Loss (W) at a torque between rows i and i + 1 (fraction fx) of a normalised loss grid."""
-    n_t = loss.shape[1]
-    y = min(max((torque_nm / peak_torque_nm + 1.0) * 0.5 * (n_t - 1), 0.0), n_t - 1.0)
-    j = min(int(y), n_t - 2)
+    y = (torque_nm / peak_torque_nm + 1.0) * 0.5 * (loss.shape[1] - 1)
+    return loss_at_grid(loss, i, fx, y) * peak_torque_nm * max_speed_rad_s
+
+
+@njit(cache=True)
+def loss_at_grid(loss, i, fx, y):
+    """Normalised loss between speed rows i and i + 1 (fraction fx) at torque-grid coordinate
+    y (0 at -peak torque, n_torque - 1 at +peak; clamped to the grid): the bilinear look-up."""
+    y = min(max(y, 0.0), loss.shape[1] - 1.0)
+    j = min(int(y), loss.shape[1] - 2)
     fy = y - j
-    value = (1.0 - fx) * ((1.0 - fy) * loss[i, j] + fy * loss[i, j + 1]) + fx * (
+    return (1.0 - fx) * ((1.0 - fy) * loss[i, j] + fy * loss[i, j + 1]) + fx * (
         (1.0 - fy) * loss[i + 1, j] + fy * loss[i + 1, j + 1]
     )
-    return value * peak_torque_nm * max_speed_rad_s
 
 
 @njit(cache=True)

@@ -17,6 +17,7 @@ from evpowertrain.gearbox import machine_speed_rad_s, machine_torque_nm
 from evpowertrain.motor_map import (
     electric_power_w,
     envelope_torque_nm,
+    loss_at_grid,
     machine_loss_w,
     speed_cell,
 )
@@ -149,10 +150,4 @@ def _split_power(share, axle_f, axle_r):
 @njit(cache=True)
 def _axle_power(share, axle):
     shaft_per_share, half, slope, loss_scale, loss, i, fx = axle
-    y = min(max(half + slope * share, 0.0), 2.0 * half)
-    j = min(int(y), loss.shape[1] - 2)
-    fy = y - j
-    value = (1.0 - fx) * ((1.0 - fy) * loss[i, j] + fy * loss[i, j + 1]) + fx * (
-        (1.0 - fy) * loss[i + 1, j] + fy * loss[i + 1, j + 1]
-    )
-    return shaft_per_share * share + value * loss_scale
+    return shaft_per_share * share + loss_at_grid(loss, i, fx, half + slope * share) * loss_scale
