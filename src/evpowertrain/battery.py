@@ -12,20 +12,9 @@ from numba import njit
 @njit(cache=True)
 def pack_ocv_v(soc, ocv_soc, ocv_cell_v, cells_series):
     """Eq. (14): V_OCV,bat = V_OCV,cell(SOC) x N_series (V); cell OCV interpolated linearly in
-    SOC (`ocv_soc` increasing), held at the end values outside it, as np.interp does.
-
-    Written out because numba's np.interp costs ~200 ns a call, more than the rest of a step.
-    """
-    last = ocv_soc.size - 1
-    if soc <= ocv_soc[0]:
-        return ocv_cell_v[0] * cells_series
-    if soc >= ocv_soc[last]:
-        return ocv_cell_v[last] * cells_series
-    j = 1
-    while ocv_soc[j] < soc:
-        j += 1
-    slope = (ocv_cell_v[j] - ocv_cell_v[j - 1]) / (ocv_soc[j] - ocv_soc[j - 1])
-    return (ocv_cell_v[j - 1] + (soc - ocv_soc[j - 1]) * slope) * cells_series
+    SOC (`ocv_soc` increasing), held at the end values outside it. The engine uses the same
+    curve from a uniform table (`pack_ocv_uniform_v`): np.interp costs ~200 ns a call."""
+    return np.interp(soc, ocv_soc, ocv_cell_v) * cells_series
 
 
 def uniform_ocv_table(ocv_soc, ocv_cell_v, max_nodes: int = 100_000) -> np.ndarray:
