@@ -290,6 +290,12 @@ def accel_time(inputs: EngineInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 @njit(cache=True)
+def _overspeed(speed_rad_s, max_speed_rad_s):
+    """A machine speed above its limit (by more than rounding)."""
+    return speed_rad_s > max_speed_rad_s * (1.0 + 1e-12)
+
+
+@njit(cache=True)
 def _fail(d, k, code, value, limit, status, fail_step, values):
     """Record the first failure of design d (at step k) and track the largest violation."""
     excess = (value - limit) / limit if limit > 0.0 else 1.0
@@ -453,8 +459,8 @@ def _simulate_design(
         standstill_w += n_r * loss_in_cell_w(loss_r, 0, 0.0, 0.0, tp_r, wm_r)
     # Only a design whose machines exceed their speed limit somewhere needs the per-step check.
     w_top = wheel_speed_rad_s(v_max, r)
-    may_overspeed = (driven_f and w_top * g_f > wm_f * (1.0 + 1e-12)) or (
-        driven_r and w_top * g_r > wm_r * (1.0 + 1e-12)
+    may_overspeed = (driven_f and _overspeed(w_top * g_f, wm_f)) or (
+        driven_r and _overspeed(w_top * g_r, wm_r)
     )
     for k in range(v_mean.shape[0]):
         step = dt[k]
@@ -479,9 +485,9 @@ def _simulate_design(
             t_wheel = wheel_torque_nm(force, r)  # eq. (2)
             if may_overspeed:  # eq. (4) at the step's top speed
                 w_peak = wheel_speed_rad_s(v_peak[k], r)
-                if driven_f and w_peak * g_f > wm_f * (1.0 + 1e-12):
+                if driven_f and _overspeed(w_peak * g_f, wm_f):
                     step_code = _fail(d, k, SPEED, w_peak * g_f, wm_f, status, fail_step, values)
-                if driven_r and w_peak * g_r > wm_r * (1.0 + 1e-12):
+                if driven_r and _overspeed(w_peak * g_r, wm_r):
                     step_code = _fail(d, k, SPEED, w_peak * g_r, wm_r, status, fail_step, values)
 
             # Wheel torque of each axle.
@@ -650,7 +656,7 @@ def _accel_batch(
             force = -(mass[d] * g * crr[d] + 0.5 * rho * cda[d] * v * v)
             for a in range(2):
                 if machines[d, a] > 0:
-                    if w_wheel * ratio[d, a] > w_max[d, a] * (1.0 + 1e-12):
+                    if _overspeed(w_wheel * ratio[d, a], w_max[d, a]):
                         status[d] = SPEED
                     force += (
                         axle_capacity_nm(
