@@ -1,0 +1,284 @@
+"""Study definitions read from TOML: vehicle, topologies, cycles, objectives, constraints,
+payload cases, design bounds, algorithm settings, seed and output folder.
+
+`load_study(path)` validates the file and every name in it (topologies, cycles, metrics,
+bound variables) before anything runs, so a mistake is one line naming the field. The paper's
+study is packaged as `paper.toml` (`load_study("paper")`).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from functools import cached_property
+from importlib import resources
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from evpowertrain.cycles import Cycle, load_cycle
+from evpowertrain.design_space import BATTERY_KINDS, DesignSpace, design_space
+from evpowertrain.errors import EvptError, invalid
+from evpowertrain.objectives import METRICS, Metric, metric
+from evpowertrain.topology import topology
+from evpowertrain.vehicle import Vehicle, load_vehicle, validation_error
+
+PACKAGED_STUDIES = {"paper": "paper.toml"}
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class Constraint(_Model):
+    """A bound on a metric: `min <= value` and/or `value <= max` (units of the metric)."""
+
+    metric: str
+    min: float | None = None
+    max: float | None = None
+
+    @field_validator("metric")
+    @classmethod
+    def _known(cls, name: str) -> str:
+        return metric(name).name
+
+    @model_validator(mode="after")
+    def _bounded(self) -> Constraint:
+        if self.min is None and self.max is None:
+            raise ValueError(f"constraint on {self.metric!r} needs min or max (or both)")
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ValueError(f"constraint on {self.metric!r}: min {self.min:g} > max {self.max:g}")
+        return self
+
+    def describe(self, range_cycle: str) -> str:
+        m = METRICS[self.metric]
+        name = f"{m.name} ({m.column(range_cycle)})"
+        parts = [f"{name} >= {self.min:g}" if self.min is not None else ""]
+        parts.append(f"{name} <= {self.max:g}" if self.max is not None else "")
+        return " and ".join(p for p in parts if p)
+
+
+class Case(_Model):
+    """A loading case: payload added to the kerb mass (kg)."""
+
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_\-]+$")]
+    payload_kg: Annotated[float, Field(ge=0, le=5000)] = 0.0
+
+
+class Algorithm(_Model):
+    """NSGA-II settings (pymoo)."""
+
+    population: Annotated[int, Field(ge=4, le=100_000)] = 100
+    generations: Annotated[int, Field(ge=1, le=100_000)] = 120
+
+
+class Optimum(_Model):
+    """A constrained optimum picked from the fronts: minimise one metric (maximise range)
+    subject to `constraints`, e.g. Table 6: minimum energy with 0-100 km/h <= 9.9 s."""
+
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_\-]+$")]
+    minimise: str
+    constraints: list[Constraint] = Field(default_factory=list)
+
+    @field_validator("minimise")
+    @classmethod
+    def _known(cls, name: str) -> str:
+        return metric(name).name
+
+
+class Hypervolume(_Model):
+    """Normalisation of the objectives for the hypervolume: ideal (0) and nadir (1) per
+    objective; the reference point is 1.1 in every normalised objective. Unset: taken from the
+    first generation's feasible designs and saved with the checkpoint."""
+
+    ideal: dict[str, float] = Field(default_factory=dict)
+    nadir: dict[str, float] = Field(default_factory=dict)
+
+
+class Sweep(_Model):
+    """The dense reference search the study checks its fronts against (`evpt sweep`)."""
+
+    topologies: list[str] = Field(default_factory=list)
+    points: Annotated[int, Field(ge=2, le=1000)] = 20
+    cases: list[str] = Field(default_factory=list)
+
+
+class Study(_Model):
+    """A whole study. Build it with `load_study`."""
+
+    name: str
+    description: str = ""
+    vehicle: str = Field(default="", description="vehicle TOML (relative to the study file)")
+    topologies: Annotated[list[str], Field(min_length=1)]
+    objectives: Annotated[list[str], Field(min_length=2, max_length=3)]
+    energy_cycle: str = "cadc"
+    range_cycle: str = "nedc"
+    follow_cycles: list[str] = Field(default_factory=list)
+    battery: str = "energy"
+    constraints: list[Constraint] = Field(default_factory=list)
+    cases: Annotated[list[Case], Field(min_length=1)] = [Case(name="unladen")]
+    bounds: dict[str, dict[str, tuple[float, float]]] = Field(default_factory=dict)
+    algorithm: Algorithm = Algorithm()
+    seed: int = 1
+    output: str = "results/study"
+    optima: list[Optimum] = Field(default_factory=list)
+    hypervolume: Hypervolume = Hypervolume()
+    sweep: Sweep = Sweep()
+    base_dir: str = ""
+
+    @field_validator("topologies")
+    @classmethod
+    def _topologies(cls, names: list[str]) -> list[str]:
+        out = [topology(n).name for n in names]
+        if len(set(out)) != len(out):
+            raise ValueError(f"topologies {names} name a topology twice")
+        return out
+
+    @field_validator("objectives")
+    @classmethod
+    def _objectives(cls, names: list[str]) -> list[str]:
+        out = [metric(n).name for n in names]
+        if len(set(out)) != len(out):
+            raise ValueError(f"objectives {names} name a metric twice")
+        return out
+
+    @field_validator("battery")
+    @classmethod
+    def _battery(cls, kind: str) -> str:
+        if kind not in BATTERY_KINDS:
+            raise ValueError(f"battery must be one of {BATTERY_KINDS}")
+        return kind
+
+    @model_validator(mode="after")
+    def _names(self) -> Study:
+        cases = [c.name for c in self.cases]
+        if len(set(cases)) != len(cases):
+            raise ValueError(f"cases {cases} repeat a name")
+        for key in self.bounds:
+            if topology(key).name not in self.topologies:
+                raise ValueError(
+                    f"bounds.{key} names a topology not in topologies {self.topologies}"
+                )
+        for name in self.sweep.topologies:
+            if topology(name).name not in self.topologies:
+                raise ValueError(
+                    f"sweep.topologies: {name!r} is not in topologies {self.topologies}"
+                )
+        for name in self.sweep.cases:
+            if name not in cases:
+                raise ValueError(f"sweep.cases: {name!r} is not one of the cases {cases}")
+        for section in (self.hypervolume.ideal, self.hypervolume.nadir):
+            for key in section:
+                if metric(key).name not in self.objectives:
+                    raise ValueError(
+                        f"hypervolume: {key!r} is not one of the objectives {self.objectives}"
+                    )
+        return self
+
+    # ---- resolved objects (validated by load_study) ----
+
+    @cached_property
+    def objective_metrics(self) -> list[Metric]:
+        return [METRICS[n] for n in self.objectives]
+
+    @cached_property
+    def base_vehicle(self) -> Vehicle:
+        if not self.vehicle:
+            return load_vehicle(None)
+        path = Path(self.vehicle)
+        if not path.is_absolute() and self.base_dir:
+            path = Path(self.base_dir) / path
+        return load_vehicle(path)
+
+    def vehicle_for(self, case: Case) -> Vehicle:
+        return self.base_vehicle.with_changes(body={"payload_kg": case.payload_kg})
+
+    @cached_property
+    def cycles(self) -> dict[str, Cycle]:
+        """'energy', 'range' and each follow cycle by name, loaded once."""
+        out = {"energy": self._cycle(self.energy_cycle, "energy_cycle")}
+        out["range"] = (
+            out["energy"]
+            if self.range_cycle == self.energy_cycle
+            else self._cycle(self.range_cycle, "range_cycle")
+        )
+        for name in self.follow_cycles:
+            out[name] = self._cycle(name, "follow_cycles")
+        return out
+
+    @property
+    def follow(self) -> list[Cycle]:
+        return [self.cycles[n] for n in self.follow_cycles]
+
+    def _cycle(self, name: str, field: str) -> Cycle:
+        path = Path(name)
+        if self.base_dir and not path.is_absolute() and (Path(self.base_dir) / path).is_file():
+            name = str(Path(self.base_dir) / path)
+        try:
+            return load_cycle(name)
+        except EvptError as exc:
+            raise EvptError(f"study {field}: {exc}") from None
+
+    def space(self, topo: str) -> DesignSpace:
+        name = topology(topo).name
+        bounds = next((b for k, b in self.bounds.items() if topology(k).name == name), None)
+        try:
+            return design_space(self.base_vehicle, name, self.battery, bounds)
+        except EvptError as exc:
+            raise EvptError(f"study bounds.{name}: {exc}") from None
+
+    def case(self, name: str) -> Case:
+        for c in self.cases:
+            if c.name == name:
+                return c
+        raise invalid("case", name, f"one of {[c.name for c in self.cases]}")
+
+    def with_changes(self, **fields) -> Study:
+        """A copy with some top-level fields changed, validated again."""
+        return study_from_dict({**self.model_dump(), **fields}, self.name)
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and validate a study TOML file, or a packaged study by name ('paper')."""
+    name = str(path)
+    if name in PACKAGED_STUDIES:
+        ref = resources.files("evpowertrain") / "data" / "studies" / PACKAGED_STUDIES[name]
+        with resources.as_file(ref) as p:
+            return _read(Path(p), PACKAGED_STUDIES[name])
+    path = Path(path)
+    if not path.is_file():
+        raise invalid(
+            "study file", str(path), f"an existing TOML file or one of {list(PACKAGED_STUDIES)}"
+        )
+    return _read(path, path.name)
+
+
+def packaged_study_text(name: str = "paper") -> str:
+    return (
+        resources.files("evpowertrain") / "data" / "studies" / PACKAGED_STUDIES[name]
+    ).read_text()
+
+
+def _read(path: Path, label: str) -> Study:
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise EvptError(f"study file {label}: malformed TOML: {exc}") from None
+    data.setdefault("base_dir", str(path.parent.resolve()))
+    return study_from_dict(data, label)
+
+
+def study_from_dict(data: dict, label: str = "study") -> Study:
+    """Validate a study given as a dict, then resolve its vehicle, cycles and design spaces
+    so that every error shows before a run starts."""
+    try:
+        study = Study.model_validate(data)
+    except ValidationError as exc:
+        raise validation_error(exc, label, Study) from None
+    except EvptError as exc:
+        raise EvptError(f"{label}: {exc}") from None
+    study.base_vehicle  # noqa: B018 - load and validate now
+    study.cycles  # noqa: B018
+    for topo in study.topologies:
+        study.space(topo)
+    return study
