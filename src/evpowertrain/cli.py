@@ -126,6 +126,101 @@ def fixed_power_command(
     console.print("written: " + ", ".join(str(f) for f in result.files))
 
 
+def _study_progress():
+    """A rich progress display with one bar per case and topology."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(
+        TextColumn("{task.description:<24}"),
+        BarColumn(),
+        TextColumn("gen {task.completed:>4.0f}/{task.total:.0f}"),
+        TextColumn("{task.fields[evals]:>7} evals"),
+        TextColumn("feasible {task.fields[feasible]:>4}"),
+        TextColumn("HV {task.fields[hv]}"),
+        TimeElapsedColumn(),
+        console=console,
+    )
+
+
+def _run_study(study, out: Path | None, resume: bool) -> None:
+    from evpowertrain.study_run import run_study
+
+    with _study_progress() as progress:
+        tasks: dict[tuple[str, str], int] = {}
+
+        def on_generation(case: str, topo: str, p) -> None:
+            key = (case, topo)
+            if key not in tasks:
+                tasks[key] = progress.add_task(
+                    f"{case} {topo}", total=p.generations, evals="", feasible="", hv=""
+                )
+            progress.update(
+                tasks[key],
+                completed=p.generation,
+                evals=f"{p.evaluations:,}",
+                feasible=f"{p.feasible_share:.0%}",
+                hv=f"{p.hypervolume:.4f}",
+            )
+
+        stage = progress.add_task("", total=None, visible=False, evals="", feasible="", hv="")
+
+        def on_stage(message: str) -> None:
+            progress.update(stage, description=message, visible=True)
+
+        result = run_study(
+            study, out, resume=resume, on_generation=on_generation, on_stage=on_stage
+        )
+    for key, message in result.infeasible.items():
+        console.print(f"[bold red]{key}[/]: {message}")
+    console.print(f"finished in {result.seconds:.1f} s; results in {result.out}")
+    for f in result.files:
+        console.print(f"  {f}")
+
+
+@app.command()
+def optimise(
+    study_file: Annotated[Path, typer.Argument(help="study TOML (see examples/paper.toml)")],
+    out: Annotated[Path | None, typer.Option(help="output folder (default: the study's)")] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="carry on from the checkpoints in the output folder")
+    ] = False,
+    population: Annotated[int | None, typer.Option(help="NSGA-II population")] = None,
+    generations: Annotated[int | None, typer.Option(help="NSGA-II generations")] = None,
+    seed: Annotated[int | None, typer.Option(help="random seed")] = None,
+) -> None:
+    """Optimise every topology and case of a study: Pareto fronts, optima, figures, report."""
+    from evpowertrain.study import load_study
+
+    study = _with_algorithm(load_study(study_file), population, generations, seed)
+    _run_study(study, out, resume)
+
+
+def _with_algorithm(study, population, generations, seed):
+    algorithm = dict(study.algorithm.model_dump())
+    if population is not None:
+        algorithm["population"] = population
+    if generations is not None:
+        algorithm["generations"] = generations
+    changes = {"algorithm": algorithm}
+    if seed is not None:
+        changes["seed"] = seed
+    return study.with_changes(**changes)
+
+
+@study_app.command("paper")
+def paper_command(
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("results/paper"),
+    resume: Annotated[
+        bool, typer.Option("--resume", help="carry on from the checkpoints in the output folder")
+    ] = False,
+) -> None:
+    """The paper's optimisation study: four topologies, unladen and with 395 kg payload,
+    Tables 6-7, Figures 13-17 and the check of its conclusions (packaged paper.toml)."""
+    from evpowertrain.study import load_study
+
+    _run_study(load_study("paper"), out, resume)
+
+
 def main() -> None:
     """Entry point: user errors become one line on stderr and exit status 2."""
     try:

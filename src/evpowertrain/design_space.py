@@ -118,9 +118,10 @@ def design_space(
     topo: str | Topology,
     battery: str = "energy",
     bounds: dict[str, tuple[float, float]] | None = None,
+    field: str = "bounds",
 ) -> DesignSpace:
     """The design space of `topo` with default bounds, some replaced by `bounds`
-    ({variable: (lower, upper)})."""
+    ({variable: (lower, upper)}); errors name `field.<variable>`."""
     topo = topology(topo)
     if battery not in BATTERY_KINDS:
         raise invalid("battery", battery, "'energy' (kWh, continuous) or 'cells' (whole cells)")
@@ -143,14 +144,14 @@ def design_space(
     for name, pair in (bounds or {}).items():
         if name not in by_name:
             raise EvptError(
-                f"bounds.{name} is not a variable of {topo.name} (battery = {battery!r}); "
+                f"{field}.{name} is not a variable of {topo.name} (battery = {battery!r}); "
                 f"its variables: {', '.join(by_name)}"
             )
         lo, hi = pair
         if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
-            raise invalid(f"bounds.{name}", [lo, hi], "[lower, upper] with lower < upper")
+            raise invalid(f"{field}.{name}", [lo, hi], "[lower, upper] with lower < upper")
         if lo <= 0:
-            raise invalid(f"bounds.{name}", [lo, hi], "a lower bound above 0")
+            raise invalid(f"{field}.{name}", [lo, hi], "a lower bound above 0")
         by_name[name] = Variable(
             name, float(lo), float(hi), by_name[name].unit, by_name[name].integer
         )

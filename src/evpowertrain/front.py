@@ -39,6 +39,8 @@ def hypervolume(f: np.ndarray, ideal: np.ndarray, nadir: np.ndarray) -> float:
     if f.shape[0] == 0:
         return 0.0
     ideal, nadir = np.asarray(ideal, float), np.asarray(nadir, float)
+    if not (nadir > ideal).all():
+        raise ValueError(f"hypervolume needs nadir > ideal in every objective: {ideal}, {nadir}")
     scaled = (f - ideal) / (nadir - ideal)
     inside = np.all(scaled < REFERENCE, axis=1)
     if not inside.any():

@@ -114,7 +114,7 @@ def optimise(
             generation=g,
             generations=generations,
             evaluations=int(algorithm.evaluator.n_eval),
-            feasible_share=float(np.mean(algorithm.off.get("feasible"))),
+            feasible_share=float(np.mean(_feasible(algorithm.off.get("G")))),
             front_size=len(state.front_f),
             hypervolume=(
                 hypervolume(state.front_f, state.ideal, state.nadir)
@@ -141,7 +141,7 @@ def optimise(
 def _absorb(state: RunState, pop) -> None:
     """Merge a generation's feasible designs into the front; track the closest infeasible."""
     x, f, g = pop.get("X"), pop.get("F"), pop.get("G")
-    feasible = pop.get("feasible").ravel()
+    feasible = _feasible(g)
     cv = np.maximum(g, 0.0).sum(axis=1)
     if not feasible.any():
         best = int(np.argmin(cv))
@@ -157,6 +157,11 @@ def _absorb(state: RunState, pop) -> None:
     fs = fs[first]
     keep = non_dominated(fs)
     state.front_x, state.front_f = xs[keep], fs[keep]
+
+
+def _feasible(g: np.ndarray) -> np.ndarray:
+    """Rows of constraint values that meet every constraint (g <= 0)."""
+    return (g <= 0.0).all(axis=1)
 
 
 def _save(path: Path, state: RunState) -> None:

@@ -217,15 +217,12 @@ class Study(_Model):
         try:
             return load_cycle(name)
         except EvptError as exc:
-            raise EvptError(f"study {field}: {exc}") from None
+            raise EvptError(f"{field}: {exc}") from None
 
     def space(self, topo: str) -> DesignSpace:
         name = topology(topo).name
         bounds = next((b for k, b in self.bounds.items() if topology(k).name == name), None)
-        try:
-            return design_space(self.base_vehicle, name, self.battery, bounds)
-        except EvptError as exc:
-            raise EvptError(f"study bounds.{name}: {exc}") from None
+        return design_space(self.base_vehicle, name, self.battery, bounds, f"bounds.{name}")
 
     def case(self, name: str) -> Case:
         for c in self.cases:
@@ -277,8 +274,11 @@ def study_from_dict(data: dict, label: str = "study") -> Study:
         raise validation_error(exc, label, Study) from None
     except EvptError as exc:
         raise EvptError(f"{label}: {exc}") from None
-    study.base_vehicle  # noqa: B018 - load and validate now
-    study.cycles  # noqa: B018
-    for topo in study.topologies:
-        study.space(topo)
+    try:
+        study.base_vehicle  # noqa: B018 - load and validate now
+        study.cycles  # noqa: B018
+        for topo in study.topologies:
+            study.space(topo)
+    except EvptError as exc:
+        raise EvptError(f"{label}: {exc}") from None
     return study

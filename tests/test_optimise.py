@@ -1,0 +1,159 @@
+"""NSGA-II runs: the same seed gives the same front, a resumed run continues the same run, the
+front holds only feasible non-dominated designs, and a run with no feasible design says why."""
+
+import os
+import pickle
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from evpowertrain.errors import EvptError
+from evpowertrain.front import hypervolume, non_dominated, normalisation
+from evpowertrain.optimise import optimise
+from evpowertrain.problem import Bound
+from evpowertrain.study import load_study
+from evpowertrain.study_run import fingerprint, no_feasible_message, problem_for
+
+
+@pytest.fixture(scope="module")
+def study():
+    return load_study("paper")
+
+
+@pytest.fixture(scope="module")
+def problem(study):
+    return problem_for(study, study.cases[0], "IWM-SA")
+
+
+def test_same_seed_same_front(problem):
+    a = optimise(problem, 16, 4, seed=3)
+    b = optimise(problem, 16, 4, seed=3)
+    c = optimise(problem, 16, 4, seed=4)
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.f, b.f)
+    assert a.x.shape != c.x.shape or not np.array_equal(a.x, c.x)
+
+
+def test_front_is_feasible_and_non_dominated(problem):
+    result = optimise(problem, 20, 5, seed=1)
+    assert len(result.f) > 0
+    m = problem.metrics(result.x)
+    assert (problem.constraint_values(m) <= 0).all()
+    np.testing.assert_allclose(problem.objective_values(m), result.f)
+    assert len(non_dominated(result.f)) == len(result.f)
+    assert [p.generation for p in result.history] == [1, 2, 3, 4, 5]
+    hv = [p.hypervolume for p in result.history]
+    assert hv == sorted(hv)  # the front only grows
+    assert result.history[-1].evaluations >= 20 * 5 - 20  # duplicates are not re-evaluated
+
+
+class _Killed(Exception):
+    pass
+
+
+def test_resume_continues_the_same_run(problem, tmp_path):
+    whole = optimise(problem, 16, 6, seed=2)
+    checkpoint = tmp_path / "run.pkl"
+
+    def stop_after_three(p):
+        if p.generation == 3:
+            raise _Killed
+
+    with pytest.raises(_Killed):
+        optimise(problem, 16, 6, seed=2, checkpoint=checkpoint, on_generation=stop_after_three)
+    with open(checkpoint, "rb") as fh:
+        assert len(pickle.load(fh).history) == 3
+    resumed = optimise(problem, 16, 6, seed=2, checkpoint=checkpoint, resume=True)
+    np.testing.assert_array_equal(resumed.f, whole.f)
+    assert [p.generation for p in resumed.history] == list(range(1, 7))
+
+
+def test_resume_refuses_a_checkpoint_of_other_settings(problem, tmp_path):
+    checkpoint = tmp_path / "run.pkl"
+    optimise(problem, 8, 1, seed=1, checkpoint=checkpoint, fingerprint="a")
+    with pytest.raises(EvptError, match="different study"):
+        optimise(problem, 8, 1, seed=1, checkpoint=checkpoint, resume=True, fingerprint="b")
+    checkpoint.write_bytes(b"not a pickle")
+    with pytest.raises(EvptError, match="cannot be read"):
+        optimise(problem, 8, 1, seed=1, checkpoint=checkpoint, resume=True, fingerprint="a")
+
+
+def test_fingerprint_follows_the_settings_that_shape_a_run(study):
+    case = study.cases[0]
+    base = fingerprint(study, case, "SM-SA")
+    assert base == fingerprint(study.with_changes(output="elsewhere"), case, "SM-SA")
+    assert base != fingerprint(study.with_changes(seed=7), case, "SM-SA")
+    assert base != fingerprint(study, case, "IWM-SA")
+    assert base != fingerprint(study, study.cases[1], "SM-SA")
+
+
+def test_no_feasible_design_reports_the_closest_violation(study):
+    problem = problem_for(study, study.cases[0], "IWM-SA", extra=[Bound("range", min=5000.0)])
+    result = optimise(problem, 12, 2, seed=1)
+    assert len(result.x) == 0
+    message = no_feasible_message(problem, result)
+    assert message.startswith("no feasible design; the closest (front_kw=")
+    assert "range>=5000 by 0.9" in message  # a 35 kWh pack gets a few hundred km, not 5000
+
+
+SMALL_STUDY = """
+name = "kill-test"
+topologies = ["IWM-SA"]
+objectives = ["energy", "accel"]
+seed = 5
+[[constraints]]
+metric = "range"
+min = 175.0
+[algorithm]
+population = 24
+generations = {generations}
+"""
+
+
+def _evpt(*args, **kwargs):
+    code = "from evpowertrain.cli import main; main()"
+    return subprocess.Popen([sys.executable, "-c", code, *args], **kwargs)
+
+
+def test_sigkill_then_resume_matches_an_uninterrupted_run(tmp_path):
+    """Kill `evpt optimise` with SIGKILL mid-run; --resume finishes with the same front."""
+    study_file = tmp_path / "study.toml"
+    study_file.write_text(SMALL_STUDY.format(generations=40))
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    assert _evpt("optimise", str(study_file), "--out", str(whole)).wait(timeout=600) == 0
+
+    checkpoint = cut / "checkpoints" / "unladen__IWM-SA.pkl"
+    proc = _evpt("optimise", str(study_file), "--out", str(cut), stdout=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if checkpoint.exists():
+            with open(checkpoint, "rb") as fh:
+                done = len(pickle.load(fh).history)
+            if done >= 5:
+                break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run finished before it could be killed"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    with open(checkpoint, "rb") as fh:
+        killed_at = len(pickle.load(fh).history)
+    assert 5 <= killed_at < 40
+    assert not (cut / "fronts.csv").exists()
+    resumed = _evpt("optimise", str(study_file), "--out", str(cut), "--resume")
+    assert resumed.wait(timeout=600) == 0
+
+    import pandas as pd
+
+    a = pd.read_csv(whole / "fronts.csv")
+    b = pd.read_csv(cut / "fronts.csv")
+    cols = ["energy_kwh_per_100km", "accel_0_100_s"]
+    assert len(a) > 10
+    ideal, nadir = normalisation(np.vstack([a[cols].to_numpy(), b[cols].to_numpy()]))
+    hv_a = hypervolume(a[cols].to_numpy(), ideal, nadir)
+    hv_b = hypervolume(b[cols].to_numpy(), ideal, nadir)
+    assert abs(hv_b - hv_a) <= 0.005 * hv_a
+    pd.testing.assert_frame_equal(a, b)  # the random stream is in the checkpoint: exact

@@ -1,0 +1,151 @@
+"""Study files: the packaged paper study, design spaces, and one-line errors for bad files."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from evpowertrain.design_space import design_space
+from evpowertrain.errors import EvptError
+from evpowertrain.study import load_study, packaged_study_text
+from evpowertrain.vehicle import load_vehicle
+
+HEAD = 'name = "t"\ntopologies = ["SM-SA"]\nobjectives = ["energy", "accel"]\n'
+
+
+def test_paper_study_is_the_papers_problem():
+    study = load_study("paper")
+    assert study.topologies == ["SM-SA", "DM-DA", "IWM-SA", "IWM-DA"]
+    assert study.objectives == ["energy", "accel", "cost"]  # eq. (32)-(34)
+    assert (study.energy_cycle, study.range_cycle) == ("cadc", "nedc")
+    (c,) = study.constraints  # eq. (35)
+    assert (c.metric, c.min, c.max) == ("range", 175.0, None)
+    assert [(k.name, k.payload_kg) for k in study.cases] == [
+        ("unladen", 0.0),
+        ("full_payload", 395.0),
+    ]
+    assert [o.name for o in study.optima] == ["table6", "table7"]
+
+
+def test_examples_copy_is_the_packaged_study():
+    from pathlib import Path
+
+    example = Path(__file__).parents[1] / "examples" / "paper.toml"
+    assert example.read_text() == packaged_study_text("paper")
+
+
+def test_design_spaces_of_the_four_topologies():
+    v = load_vehicle()
+    names = {t: design_space(v, t).names for t in ("SM-SA", "DM-DA", "IWM-SA", "IWM-DA")}
+    assert names["SM-SA"] == ("front_kw", "front_ratio", "battery_kwh")
+    assert names["DM-DA"] == ("front_kw", "front_ratio", "rear_kw", "rear_ratio", "battery_kwh")
+    assert names["IWM-SA"] == ("front_kw", "battery_kwh")
+    assert names["IWM-DA"] == ("front_kw", "rear_kw", "battery_kwh")
+    # Any other axle combination gets its space the same way.
+    assert design_space(v, "central/in-wheel").names == (
+        "front_kw",
+        "front_ratio",
+        "rear_kw",
+        "battery_kwh",
+    )
+    assert design_space(v, "none/central").names == ("rear_kw", "rear_ratio", "battery_kwh")
+
+
+def test_battery_as_energy_or_whole_cells():
+    v = load_vehicle()
+    energy = design_space(v, "SM-SA")
+    # 96 s x 2 p of 33.1 Ah at 3.7 V nominal = 23.51 kWh: the case-study pack.
+    batch = energy.to_batch(np.array([[80.0, 7.9377, 192 * 33.1 * 3.7 / 1000]]))
+    assert batch.cells_series[0] == 96
+    assert batch.cells_parallel[0] == pytest.approx(2.0)
+    cells = design_space(v, "SM-SA", battery="cells")
+    assert cells.names[-1] == "cells" and cells.integer.tolist() == [False, False, True]
+    batch = cells.to_batch(np.array([[80.0, 7.9, 201.4]]))
+    assert batch.cells_parallel[0] * 96 == pytest.approx(201.0)  # rounded to whole cells
+
+
+def test_on_bound_names_the_variables_at_a_bound():
+    space = design_space(load_vehicle(), "IWM-SA", bounds={"front_kw": (10.0, 110.0)})
+    rows = space.on_bound(np.array([[10.1, 25.0], [60.0, 35.0], [60.0, 25.0]]))
+    assert rows == ["front_kw=min", "battery_kwh=max", ""]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            HEAD.replace('"energy"', '"enrgy"'),
+            "metric 'enrgy' is not recognised. Did you mean 'energy'",
+        ),
+        (
+            HEAD.replace('["SM-SA"]', "[]"),
+            "topologies = [] is not allowed: List should have at least 1",
+        ),
+        (
+            HEAD + "[bounds.SM-SA]\nfront_kw = [250, 30]\n",
+            "bounds.SM-SA.front_kw = [250.0, 30.0] is not allowed: [lower, upper] with lower <",
+        ),
+        (
+            HEAD + "[bounds.SM-SA]\ncells = [100, 300]\n",
+            "bounds.SM-SA.cells is not a variable of SM-SA",
+        ),
+        (HEAD + "populaton = 3\n", "key 'populaton' is not recognised"),
+        (
+            HEAD.replace("SM-SA", "SM-XA"),
+            "topology 'SM-XA' is not recognised. Did you mean 'SM-SA'",
+        ),
+        (HEAD + 'energy_cycle = "artemis"\n', "energy_cycle: cycle 'artemis' is not recognised"),
+        (HEAD.replace('"energy", "accel"', '"energy"'), "should have at least 2 items"),
+        (HEAD + "[[constraints]]\nmetric = 'range'\n", "constraint on 'range' needs min or max"),
+        (HEAD + "[[constraints]]\nmetric = 'speed'\nmax = 3\n", "metric 'speed' is not recognised"),
+        (HEAD + "[algorithm]\npopulation = 0\n", "algorithm.population = 0 is not allowed"),
+        (HEAD + "[[cases]]\nname = 'a'\n[[cases]]\nname = 'a'\n", "repeat a name"),
+        (HEAD + "[sweep]\ntopologies = ['IWM-SA']\n", "sweep.topologies: 'IWM-SA' is not in"),
+        (HEAD + "[hypervolume]\nideal = { cost = 1 }\n", "'cost' is not one of the objectives"),
+        (HEAD + 'vehicle = "missing.toml"\n', "vehicle file = "),
+        (HEAD + 'battery = "volts"\n', "battery must be one of"),
+        ("name = 'x'\ntopologies = [\n", "malformed TOML"),
+    ],
+)
+def test_bad_study_files_get_one_line_errors(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(EvptError) as err:
+        load_study(path)
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+    assert str(err.value).startswith("bad.toml: ") or "study file" in str(err.value)
+
+
+def test_cli_reports_a_bad_study_in_one_line(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(HEAD.replace('"energy"', '"enrgy"'))
+    code = "from evpowertrain.cli import main; main()"
+    run = subprocess.run(
+        [sys.executable, "-c", code, "optimise", str(path)], capture_output=True, text=True
+    )
+    assert run.returncode == 2
+    assert run.stderr.count("\n") == 1 and run.stderr.startswith("error: bad.toml: objectives")
+    assert "Traceback" not in run.stderr
+
+
+def test_cli_runs_a_study_no_design_can_meet(tmp_path):
+    """An infeasible constraint set is a result, not a crash: 'no feasible design' with the
+    closest violations."""
+    path = tmp_path / "impossible.toml"
+    path.write_text(
+        HEAD.replace('"SM-SA"', '"IWM-SA"')
+        + "[[constraints]]\nmetric = 'range'\nmin = 900\n[algorithm]\npopulation = 8\n"
+        + "generations = 2\n"
+    )
+    code = "from evpowertrain.cli import main; main()"
+    run = subprocess.run(
+        [sys.executable, "-c", code, "optimise", str(path), "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        env={"COLUMNS": "200", "PATH": ""},
+    )
+    assert run.returncode == 0, run.stderr
+    assert "no feasible design; the closest" in run.stdout
+    assert "range>=900 by" in run.stdout
