@@ -133,7 +133,7 @@ def _study_progress():
     return Progress(
         TextColumn("{task.description:<24}"),
         BarColumn(),
-        TextColumn("gen {task.completed:>4.0f}/{task.total:.0f}"),
+        TextColumn("{task.fields[gen]}"),
         TextColumn("{task.fields[evals]:>7} evals"),
         TextColumn("feasible {task.fields[feasible]:>4}"),
         TextColumn("HV {task.fields[hv]}"),
@@ -152,17 +152,20 @@ def _run_study(study, out: Path | None, resume: bool) -> None:
             key = (case, topo)
             if key not in tasks:
                 tasks[key] = progress.add_task(
-                    f"{case} {topo}", total=p.generations, evals="", feasible="", hv=""
+                    f"{case} {topo}", total=p.generations, gen="", evals="", feasible="", hv=""
                 )
             progress.update(
                 tasks[key],
                 completed=p.generation,
+                gen=f"gen {p.generation:>4}/{p.generations}",
                 evals=f"{p.evaluations:,}",
                 feasible=f"{p.feasible_share:.0%}",
                 hv=f"{p.hypervolume:.4f}",
             )
 
-        stage = progress.add_task("", total=None, visible=False, evals="", feasible="", hv="")
+        stage = progress.add_task(
+            "", total=None, visible=False, gen="", evals="", feasible="", hv=""
+        )
 
         def on_stage(message: str) -> None:
             progress.update(stage, description=message, visible=True)
@@ -219,6 +222,96 @@ def paper_command(
     from evpowertrain.study import load_study
 
     _run_study(load_study("paper"), out, resume)
+
+
+@app.command("sweep")
+def sweep_command(
+    study_file: Annotated[Path, typer.Argument(help="study TOML, or 'paper'")],
+    topology: Annotated[str, typer.Option(help="topology of the study to sweep")],
+    points: Annotated[
+        int | None, typer.Option(help="points per variable (default: the study's [sweep])")
+    ] = None,
+    resolution: Annotated[
+        list[str] | None,
+        typer.Option(help="step of one variable, e.g. front_kw=1 (repeat for more)"),
+    ] = None,
+    case: Annotated[str | None, typer.Option(help="payload case (default: the first)")] = None,
+    out: Annotated[Path | None, typer.Option(help="output folder (default: the study's)")] = None,
+) -> None:
+    """Full-factorial grid over one topology's design space: its non-dominated feasible
+    designs to DIR/sweep_front.csv (the columns of fronts.csv), compared with DIR/fronts.csv
+    when that holds the same case and topology."""
+    import pandas as pd
+    from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    from evpowertrain.study import load_study
+    from evpowertrain.study_run import objective_matrix, run_sweep
+    from evpowertrain.sweep import compare
+    from evpowertrain.topology import topology as find_topology
+
+    study = load_study(study_file)
+    topo = find_topology(topology).name
+    if topo not in study.topologies:
+        raise invalid("--topology", topology, f"one of the study's {study.topologies}")
+    chosen = study.case(case) if case else study.cases[0]
+    steps = {}
+    for item in resolution or []:
+        name, sep, value = item.partition("=")
+        try:
+            steps[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise invalid("--resolution", item, "VARIABLE=STEP, e.g. front_kw=1")
+    out = Path(out or study.output)
+    out.mkdir(parents=True, exist_ok=True)
+    with Progress(
+        *Progress.get_default_columns()[:-1],
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        console=console,
+    ) as progress:
+        task = progress.add_task(f"sweep {chosen.name} {topo}", total=None)
+        table, result = run_sweep(
+            study,
+            chosen,
+            topo,
+            points,
+            steps or None,
+            on_batch=lambda done, total: progress.update(task, completed=done, total=total),
+        )
+    path = out / "sweep_front.csv"
+    table.to_csv(path, index=False, float_format="%.10g")
+    console.print(
+        f"{result.evaluated:,} designs, {result.feasible:,} feasible, "
+        f"{len(table)} on the front: {path}"
+    )
+    if result.closest_x is not None:
+        console.print("no feasible design on the grid")
+    fronts_path = out / "fronts.csv"
+    if fronts_path.is_file() and len(result.f):
+        fronts = pd.read_csv(fronts_path)
+        mine = fronts[(fronts["case"] == chosen.name) & (fronts["topology"] == topo)]
+        if len(mine):
+            from evpowertrain.study_run import hv_scale
+
+            ideal, nadir = hv_scale(study)
+            hv = compare(objective_matrix(study, mine), result.f, ideal, nadir)
+            console.print(
+                f"hypervolume: optimiser {hv['hv_front']:.5f}, sweep {hv['hv_reference']:.5f}, "
+                f"difference {100 * hv['difference']:+.2f} %"
+            )
+
+
+@app.command("report")
+def report_command(
+    results: Annotated[Path, typer.Argument(help="output folder of evpt optimise / study paper")],
+) -> None:
+    """Write report.md, the optima tables and the figures again from a run's saved results."""
+    from evpowertrain.study_run import report_from
+
+    for f in report_from(results):
+        console.print(f"  {f}")
 
 
 def main() -> None:

@@ -123,6 +123,7 @@ def optimise(
             ),
         )
         state.history.append(progress)
+        algorithm.off = None  # absorbed; a resumed run makes its own next offspring
         if checkpoint:
             _save(checkpoint, state)
         if on_generation:

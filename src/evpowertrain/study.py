@@ -99,8 +99,18 @@ class Sweep(_Model):
     """The dense reference search the study checks its fronts against (`evpt sweep`)."""
 
     topologies: list[str] = Field(default_factory=list)
-    points: Annotated[int, Field(ge=2, le=1000)] = 20
+    points: Annotated[int, Field(ge=2, le=100_000)] | dict[str, Annotated[int, Field(ge=2)]] = 20
     cases: list[str] = Field(default_factory=list)
+
+    def points_for(self, topo: str) -> int:
+        """Points per variable for `topo` (one number for all, or one per topology)."""
+        if isinstance(self.points, int):
+            return self.points
+        name = topology(topo).name
+        for key, value in self.points.items():
+            if topology(key).name == name:
+                return value
+        raise invalid("sweep.points", self.points, f"a number of points for {name}")
 
 
 class Study(_Model):
@@ -164,6 +174,9 @@ class Study(_Model):
                 raise ValueError(
                     f"sweep.topologies: {name!r} is not in topologies {self.topologies}"
                 )
+        if isinstance(self.sweep.points, dict):
+            for name in self.sweep.topologies:
+                self.sweep.points_for(name)
         for name in self.sweep.cases:
             if name not in cases:
                 raise ValueError(f"sweep.cases: {name!r} is not one of the cases {cases}")

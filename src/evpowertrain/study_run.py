@@ -19,11 +19,13 @@ import numpy as np
 import pandas as pd
 
 from evpowertrain.design_space import DesignSpace
+from evpowertrain.errors import invalid
 from evpowertrain.evaluate import evaluate
 from evpowertrain.objectives import METRICS
 from evpowertrain.optimise import Progress, Result, optimise
 from evpowertrain.problem import Bound, SizingProblem
 from evpowertrain.study import Case, Study
+from evpowertrain.sweep import SweepResult, compare, sweep
 from evpowertrain.topology import topology
 
 # Design columns of fronts.csv (NaN where a topology has no such variable).
@@ -158,6 +160,79 @@ def no_feasible_message(problem: SizingProblem, result: Result) -> str:
     return f"no feasible design; the closest ({x}) violates " + ", ".join(parts)
 
 
+def run_sweep(
+    study: Study,
+    case: Case,
+    topo: str,
+    points: int | None = None,
+    resolution: dict[str, float] | None = None,
+    on_batch: Callable[[int, int], None] | None = None,
+) -> tuple[pd.DataFrame, SweepResult]:
+    """The dense grid of one case and topology as `fronts.csv`-style rows (`sweep_front.csv`)."""
+    problem = problem_for(study, case, topo)
+    if points is None:  # for the variables without a resolution
+        points = study.sweep.points_for(topo)
+    result = sweep(problem, points, resolution, on_batch=on_batch)
+    return front_table(study, case, problem.space, result.x), result
+
+
+def sweep_check(
+    study: Study,
+    fronts: pd.DataFrame,
+    on_batch: Callable[[str, int, int], None] | None = None,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The study's `[sweep]` reference grids and the optimiser fronts' hypervolume against
+    theirs (on the study's normalisation when it sets one, else on the two fronts'). Returns
+    (sweep fronts, one check row per case and topology)."""
+    rows, tables = [], []
+    ideal, nadir = hv_scale(study)
+    cases = study.sweep.cases or [study.cases[0].name]
+    for case in (study.case(c) for c in cases):
+        for topo in study.sweep.topologies:
+            label = f"sweep {case.name} {topo}"
+            table, result = run_sweep(
+                study,
+                case,
+                topo,
+                on_batch=(lambda d, t, lb=label: on_batch(lb, d, t)) if on_batch else None,
+            )
+            tables.append(table)
+            mine = fronts[(fronts["case"] == case.name) & (fronts["topology"] == topo)]
+            f_front = objective_matrix(study, mine)
+            if len(f_front) == 0 or len(result.f) == 0:
+                hv = {"hv_front": np.nan, "hv_reference": np.nan, "difference": np.nan}
+            else:
+                hv = compare(f_front, result.f, ideal, nadir)
+            rows.append(
+                {
+                    "case": case.name,
+                    "topology": topo,
+                    "points_per_variable": study.sweep.points_for(topo),
+                    "evaluated": result.evaluated,
+                    "feasible": result.feasible,
+                    "front_size": len(mine),
+                    "sweep_front_size": len(result.f),
+                    "hv_front": hv["hv_front"],
+                    "hv_reference": hv["hv_reference"],
+                    "difference": hv["difference"],
+                    # The grid's front is a lower bound of the true front's hypervolume, so
+                    # the optimiser passes when it is no more than 1 % below the grid's.
+                    "within_1pct": bool(hv["difference"] >= -0.01),
+                }
+            )
+    return pd.concat(tables, ignore_index=True), pd.DataFrame(rows)
+
+
+def objective_matrix(study: Study, table: pd.DataFrame) -> np.ndarray:
+    """Minimised objective rows (range negated) of a `fronts.csv`-style table."""
+    cols = []
+    for name in study.objectives:
+        m = METRICS[name]
+        values = table[m.column(study.range_cycle)].to_numpy(dtype=float)
+        cols.append(-values if m.maximise else values)
+    return np.stack(cols, axis=1) if cols else np.zeros((len(table), 0))
+
+
 def run_study(
     study: Study,
     out: Path | None = None,
@@ -178,9 +253,51 @@ def run_study(
     history.to_csv(files[1], index=False, float_format="%.10g")
     (out / "study.json").write_text(study.model_dump_json(indent=2))
     files.append(out / "study.json")
+    check = None
+    if study.sweep.topologies:
+        if on_stage:
+            on_stage("dense reference sweeps")
+        sweep_fronts, check = sweep_check(
+            study,
+            fronts,
+            on_batch=(lambda label, d, t: on_stage(f"{label}: {d:,}/{t:,} designs"))
+            if on_stage
+            else None,
+        )
+        files += [out / "sweep_front.csv", out / "sweep_check.csv"]
+        sweep_fronts.to_csv(files[-2], index=False, float_format="%.10g")
+        check.to_csv(files[-1], index=False, float_format="%.6g")
+    if on_stage:
+        on_stage("report and figures")
+    from evpowertrain.report import write_report
+
+    seconds = time.perf_counter() - start
+    files += write_report(
+        out, study, fronts, history, sweep_check=check, seconds=seconds, no_feasible=infeasible
+    )
+    (out / "no_feasible.json").write_text(json.dumps(infeasible, indent=2))
     result = StudyResult(out, fronts, history, files, infeasible=infeasible)
     result.seconds = time.perf_counter() - start
     return result
+
+
+def report_from(out: Path) -> list[Path]:
+    """Write the report and figures again from the saved results of a run in `out`."""
+    from evpowertrain.report import write_report
+    from evpowertrain.study import study_from_dict
+
+    path = out / "study.json"
+    if not path.is_file():
+        raise invalid("results folder", str(out), "a folder written by evpt optimise (study.json)")
+    study = study_from_dict(json.loads(path.read_text()), "study.json")
+    fronts = pd.read_csv(out / "fronts.csv", keep_default_na=True)
+    fronts["on_bound"] = fronts["on_bound"].fillna("")
+    history = pd.read_csv(out / "hypervolume.csv")
+    check_path = out / "sweep_check.csv"
+    check = pd.read_csv(check_path) if check_path.is_file() else None
+    notes_path = out / "no_feasible.json"
+    notes = json.loads(notes_path.read_text()) if notes_path.is_file() else None
+    return write_report(out, study, fronts, history, sweep_check=check, no_feasible=notes)
 
 
 def topology_names(study: Study) -> list[str]:

@@ -1,0 +1,207 @@
+"""Figures of a study's Pareto fronts, drawn from saved tables (`fronts.csv`, `hypervolume.csv`)
+so that they can be redrawn without simulating: the paper's Figures 13-14 and 16-17 (2-D fronts
+per topology with the case study's benchmark) and the hypervolume convergence of each run.
+
+Every figure is written as PNG and SVG next to the path it is given.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from itertools import combinations
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from evpowertrain.front import non_dominated  # noqa: E402
+from evpowertrain.objectives import METRICS  # noqa: E402
+from evpowertrain.study import Optimum  # noqa: E402
+
+#: Marker and colour of the paper's four topologies; other topologies take the next free pair.
+TOPOLOGY_STYLE: dict[str, tuple[str, str]] = {
+    "SM-SA": ("o", "tab:blue"),
+    "DM-DA": ("s", "tab:orange"),
+    "IWM-SA": ("^", "tab:green"),
+    "IWM-DA": ("D", "tab:red"),
+}
+_SPARE_STYLES = [("v", "tab:purple"), ("P", "tab:brown"), ("X", "tab:pink"), ("*", "tab:gray")]
+#: Which metric goes on the x axis of a pair (earlier = x): time and energy as in Figures 13-14.
+X_AXIS_ORDER = ("accel", "energy", "cost", "range", "mass")
+
+
+def topology_style(topo: str, known: Sequence[str] = ()) -> tuple[str, str]:
+    """(marker, colour) of `topo`; topologies outside the paper's four are styled by their
+    position in `known`."""
+    if topo in TOPOLOGY_STYLE:
+        return TOPOLOGY_STYLE[topo]
+    others = [t for t in known if t not in TOPOLOGY_STYLE]
+    i = others.index(topo) if topo in others else 0
+    return _SPARE_STYLES[i % len(_SPARE_STYLES)]
+
+
+def axis_label(name: str) -> str:
+    m = METRICS[name]
+    return f"{m.label} ({m.unit})"
+
+
+def front_2d(points: pd.DataFrame, metrics: Sequence[str], range_cycle: str = "nedc"):
+    """The rows of `points` that no other row dominates in `metrics` (metric names; range is
+    maximised, the rest minimised), rows with a missing value left out, sorted by the first."""
+    columns = [METRICS[m].column(range_cycle) for m in metrics]
+    sign = np.array([-1.0 if METRICS[m].maximise else 1.0 for m in metrics])
+    finite = points[np.isfinite(points[columns].to_numpy(float)).all(axis=1)]
+    keep = non_dominated(finite[columns].to_numpy(float) * sign)
+    return finite.iloc[keep].sort_values(columns[0], kind="stable")
+
+
+def pairs(objectives: Sequence[str]) -> list[tuple[str, str]]:
+    """Every pair of `objectives` as (x, y), x being the one earlier in `X_AXIS_ORDER`."""
+    return [
+        tuple(sorted(pair, key=X_AXIS_ORDER.index))  # type: ignore[misc]
+        for pair in combinations(objectives, 2)
+    ]
+
+
+def figure_stem(x: str, y: str, case: str) -> str:
+    """File stem of the `y` against `x` front figure of `case`, e.g. energy_vs_accel_unladen."""
+    return f"{y}_vs_{x}_{case}"
+
+
+def benchmarks(optima: Sequence[Optimum]) -> dict[str, float]:
+    """Benchmark of each metric that an optimum constrains (its max, else its min): for the
+    paper 0-100 km/h <= 9.9 s (Table 6) and energy <= 16.45 kWh/100 km (Table 7)."""
+    out: dict[str, float] = {}
+    for optimum in optima:
+        for c in optimum.constraints:
+            out.setdefault(c.metric, c.max if c.max is not None else c.min)
+    return out
+
+
+def save(fig, path: Path) -> list[Path]:
+    """Write `fig` as PNG and SVG next to `path` (no date in the SVG) and close it."""
+    written = []
+    with plt.rc_context({"svg.hashsalt": "evpowertrain"}):
+        for suffix in (".png", ".svg"):
+            target = Path(path).with_suffix(suffix)
+            fig.savefig(target, dpi=130, metadata={"Date": None} if suffix == ".svg" else None)
+            written.append(target)
+    plt.close(fig)
+    return written
+
+
+def case_title(points: pd.DataFrame, case: str) -> str:
+    payload = points["payload_kg"].dropna() if "payload_kg" in points else pd.Series()
+    return f"{case} (payload {payload.iloc[0]:g} kg)" if len(payload) else case
+
+
+def front_figure(
+    fronts: pd.DataFrame,
+    case: str,
+    x: str,
+    y: str,
+    path: Path,
+    *,
+    range_cycle: str = "nedc",
+    benchmark: float | None = None,
+    reference: Mapping[str, float] | None = None,
+    reference_label: str = "case study",
+    title: str | None = None,
+    cloud: bool = True,
+) -> list[Path]:
+    """2-D Pareto fronts of metric `y` against metric `x` (metric names), one marker and colour
+    per topology, from the feasible rows of `case` in `fronts`; with `cloud`, every front design
+    (the full-objective front seen in these two) as faint dots behind. `benchmark` draws a
+    vertical line at that `x` value; `reference` (columns of a result row, e.g. the case
+    study's) is drawn as a star where both its values are finite. Returns the PNG and SVG
+    paths."""
+    points = fronts[(fronts["case"] == case) & fronts["feasible"].astype(bool)]
+    xcol, ycol = METRICS[x].column(range_cycle), METRICS[y].column(range_cycle)
+    topologies = list(dict.fromkeys(fronts["topology"]))
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    for topo in topologies:
+        own = points[points["topology"] == topo]
+        front = front_2d(own, [x, y], range_cycle)
+        if front.empty:
+            continue
+        marker, colour = topology_style(topo, topologies)
+        if cloud:
+            ax.scatter(own[xcol], own[ycol], s=3, color=colour, alpha=0.12, linewidths=0)
+        ax.plot(
+            front[xcol],
+            front[ycol],
+            marker=marker,
+            color=colour,
+            linestyle="-",
+            linewidth=0.8,
+            markersize=4,
+            label=f"{topo} ({len(front)})",
+        )
+    if benchmark is not None:
+        ax.axvline(
+            benchmark,
+            color="k",
+            linewidth=1.2,
+            label=f"benchmark {benchmark:g} {METRICS[x].unit}",
+        )
+    if reference is not None:
+        rx, ry = (float(reference.get(c, np.nan)) for c in (xcol, ycol))
+        if np.isfinite(rx) and np.isfinite(ry):
+            ax.plot(
+                rx,
+                ry,
+                marker="*",
+                color="gold",
+                markeredgecolor="k",
+                markersize=14,
+                linestyle="none",
+                label=reference_label,
+            )
+    ax.set_xlabel(axis_label(x))
+    ax.set_ylabel(axis_label(y))
+    ax.set_title(
+        title
+        or f"{case_title(points, case)}: Pareto fronts of "
+        f"{METRICS[y].label.lower()} and {METRICS[x].label.lower()}",
+        fontsize=9,
+    )
+    ax.grid(True, linewidth=0.3, alpha=0.6)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, title="topology (2-D front designs)", title_fontsize=8)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def hypervolume_figure(history: pd.DataFrame, path: Path, *, title: str | None = None):
+    """Hypervolume of each run's front against the generation (`hypervolume.csv`): one panel
+    per case, one line per topology. Returns the PNG and SVG paths."""
+    cases = list(dict.fromkeys(history["case"]))
+    topologies = list(dict.fromkeys(history["topology"]))
+    fig, axes = plt.subplots(
+        1, len(cases), figsize=(5.2 * len(cases), 4.0), squeeze=False, sharey=True
+    )
+    for ax, case in zip(axes.flat, cases, strict=True):
+        for topo, runs in history[history["case"] == case].groupby("topology", sort=False):
+            marker, colour = topology_style(topo, topologies)
+            ax.plot(
+                runs["generation"],
+                runs["hypervolume"],
+                color=colour,
+                marker=marker,
+                markevery=max(1, len(runs) // 10),
+                markersize=4,
+                linewidth=1.2,
+                label=topo,
+            )
+        ax.set_title(case, fontsize=9)
+        ax.set_xlabel("generation")
+        ax.grid(True, linewidth=0.3, alpha=0.6)
+        ax.legend(fontsize=8, title="topology", title_fontsize=8)
+    axes.flat[0].set_ylabel("hypervolume of the front (normalised objectives)")
+    fig.suptitle(title or "NSGA-II convergence: hypervolume per generation", fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)

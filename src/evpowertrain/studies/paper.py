@@ -1,0 +1,561 @@
+"""The paper's optimisation results (Tables 6-7, Figures 13-17) and its conclusions, as data and
+as checks on our numbers. `evpowertrain.report` uses this for the study named "paper" only.
+
+The paper's battery capacities appear to be quoted at 3.8 V per cell while its costs follow
+3.7 V (our pack energy is cells x 33.1 Ah x 3.7 V), so each table carries the printed capacity
+(`paper_battery_kwh`) and the same pack at 3.7 V (`paper_battery_kwh_at_3v7`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+import pandas as pd
+
+from evpowertrain.front_plots import front_2d
+from evpowertrain.report import topology_scores
+
+STUDY_NAME = "paper"
+#: The case the paper's Tables 6-7 and Figures 13-14 are for.
+PAPER_CASE = "unladen"
+FULL_PAYLOAD_CASE = "full_payload"
+PAPER_TOPOLOGIES = ("SM-SA", "DM-DA", "IWM-SA", "IWM-DA")
+#: The case study's 0-100 km/h (s) and CADC energy (kWh/100 km): the paper's benchmarks.
+ACCEL_BENCHMARK_S = 9.9
+ENERGY_BENCHMARK_KWH = 16.45
+CELL_V_PAPER, CELL_V_OURS = 3.8, 3.7
+NAN = float("nan")
+
+_COLUMNS = (
+    "front_kw",
+    "rear_kw",
+    "front_ratio",
+    "rear_ratio",
+    "battery_kwh",
+    "energy_kwh_per_100km",
+    "cost_usd",
+    "accel_0_100_s",
+    "vs_case_study_pct",
+)
+
+
+def _rows(rows: dict[str, tuple]) -> dict[str, dict[str, float]]:
+    return {name: dict(zip(_COLUMNS, values, strict=True)) for name, values in rows.items()}
+
+
+#: Paper, Table 6: least energy with 0-100 km/h in 9.9 s. kW per machine ("2 x 43" -> 43),
+#: battery kWh as printed, energy kWh/100 km, cost US$ (no 0-100 column: the benchmark) and
+#: the energy relative to the case study (%) as printed.
+PAPER_TABLE6 = _rows(
+    {
+        "Case study": (80, NAN, 7.9, NAN, 24.0, 16.5, 8900, NAN, 0.0),
+        "SM-SA": (80, NAN, 8.1, NAN, 23.0, 16.4, 8600, NAN, -0.5),
+        "DM-DA": (42, 46, 6.56, 6.29, 24.0, 16.4, 9400, NAN, -0.3),
+        "IWM-SA": (43, NAN, NAN, NAN, 21.1, 16.2, 8500, NAN, -1.8),
+        "IWM-DA": (29, 17, NAN, NAN, 22.3, 16.0, 9800, NAN, -3.3),
+    }
+)
+#: Paper, Table 7: least cost with energy at 16.45 kWh/100 km (no energy column), 0-100 km/h
+#: (s) and the cost relative to the case study (%) as printed.
+PAPER_TABLE7 = _rows(
+    {
+        "Case study": (80, NAN, 7.9, NAN, 24.0, NAN, 8900, 9.9, 0.0),
+        "SM-SA": (84, NAN, 8.0, NAN, 23.0, NAN, 8700, 9.3, -2.4),
+        "DM-DA": (60, 40, 8.0, 8.0, 24.0, NAN, 9600, 8.0, 8.0),
+        "IWM-SA": (62, NAN, NAN, NAN, 20.5, NAN, 9000, 7.0, 0.9),
+        "IWM-DA": (65, 20, NAN, NAN, 23.3, NAN, 11300, 6.0, 26.0),
+    }
+)
+PAPER_TABLES = {"table6": PAPER_TABLE6, "table7": PAPER_TABLE7}
+#: Optimum name -> the paper's table.
+TABLES = {"table6": "Table 6", "table7": "Table 7"}
+#: Figure stem (`front_plots.figure_stem`) -> the paper's figure number.
+FIGURES = {
+    "energy_vs_accel_unladen": 13,
+    "cost_vs_energy_unladen": 14,
+    "energy_vs_accel_full_payload": 16,
+    "cost_vs_energy_full_payload": 17,
+}
+#: The paper's best topology per objective set (Figure 15 as its Conclusions state it, and
+#: "Robustness of solutions" for the full payload).
+PAPER_GUIDELINES = {
+    PAPER_CASE: {
+        "energy": "IWM-DA",
+        "accel": "DM-DA",
+        "cost": "SM-SA",
+        "energy+accel": "IWM-DA",
+        "energy+cost": "SM-SA",
+        "accel+cost": "IWM-SA",
+    },
+    FULL_PAYLOAD_CASE: {"energy+accel": "IWM-SA", "energy+cost": "SM-SA"},
+}
+
+#: "about X %": within ABOUT_PP percentage points or ABOUT_SHARE of X, whichever is larger.
+ABOUT_PP, ABOUT_SHARE = 2.0, 0.25
+#: "slightly": within this share of the reference (ratio, cost).
+SLIGHTLY = 0.10
+#: "not significantly different" / "still significant": hypervolumes within this % of each other.
+SIGNIFICANT_PCT = 5.0
+
+
+def with_paper(table: pd.DataFrame, name: str) -> pd.DataFrame:
+    """`table` (a report optimum table named `name`) with `paper_<column>` twins in the paper's
+    case, `paper_battery_kwh_at_3v7`, `paper_vs_case_study_pct` and `<metric>_diff_pct`
+    (ours relative to the paper's, %) for the optimised metric. Unknown names: unchanged."""
+    paper = PAPER_TABLES.get(name)
+    if paper is None:
+        return table
+    values = pd.DataFrame.from_dict(paper, orient="index").add_prefix("paper_")
+    values["paper_battery_kwh_at_3v7"] = values["paper_battery_kwh"] * CELL_V_OURS / CELL_V_PAPER
+    key = table["topology"].where(table["design"] != "case study", "Case study")
+    twins = values.reindex(key).set_index(table.index)
+    twins[table["case"] != PAPER_CASE] = np.nan
+    out = pd.concat([table.drop(columns="on_bound"), twins], axis=1)
+    column = {"table6": "energy_kwh_per_100km", "table7": "cost_usd"}[name]
+    out[f"{column}_diff_pct"] = 100.0 * (out[column] / out[f"paper_{column}"] - 1.0)
+    out["on_bound"] = table["on_bound"]
+    return out
+
+
+def with_paper_guidelines(guidelines: pd.DataFrame) -> pd.DataFrame:
+    """`guidelines` with the paper's best topology (`paper_best`, '' where it names none) and
+    whether ours agrees."""
+    out = guidelines.copy()
+    out["paper_best"] = [
+        PAPER_GUIDELINES.get(c, {}).get(o, "")
+        for c, o in zip(out["case"], out["objectives"], strict=True)
+    ]
+    out["agrees"] = (out["paper_best"] != "") & (out["paper_best"] == out["best"])
+    return out
+
+
+# ---- the paper's conclusions, checked ----
+
+
+def _about(ours: float, paper: float) -> bool:
+    return bool(abs(ours - paper) <= max(ABOUT_PP, ABOUT_SHARE * abs(paper)))
+
+
+def _pct(v: float) -> str:
+    return f"{v:+.1f} %"
+
+
+class _Data:
+    """Look-ups into the tables the checks read; a missing one raises KeyError."""
+
+    def __init__(self, fronts, tables, guidelines):
+        self.fronts, self.tables, self.guidelines = fronts, tables, guidelines
+
+    def optima(self, name: str, case: str = PAPER_CASE) -> pd.DataFrame:
+        t = self.tables[name]
+        rows = t[(t["case"] == case) & (t["design"] == "optimum")].set_index("topology")
+        missing = rows.index[~rows["found"].astype(bool)]
+        if len(missing):
+            raise KeyError(f"{name} {case}: no optimum for {', '.join(missing)}")
+        return rows
+
+    def case_study(self, name: str, case: str = PAPER_CASE) -> pd.Series:
+        t = self.tables[name]
+        rows = t[(t["case"] == case) & (t["design"] == "case study") & t["found"].astype(bool)]
+        if rows.empty:
+            raise KeyError(f"{name} {case}: no feasible case-study row")
+        return rows.iloc[0]
+
+    def guide(self, objectives: str, case: str = PAPER_CASE) -> pd.Series:
+        g = self.guidelines
+        rows = g[(g["case"] == case) & (g["objectives"] == objectives)]
+        if rows.empty:
+            raise KeyError(f"guidelines: no {objectives} row for {case}")
+        return rows.iloc[0]
+
+    def scores(self, objectives: str, case: str = PAPER_CASE) -> pd.Series:
+        """`report.topology_scores` of 'energy+cost' etc. (hypervolume per topology)."""
+        values, _ = topology_scores(self.fronts, objectives.split("+"), case)
+        return values
+
+    def points(self, case: str = PAPER_CASE) -> pd.DataFrame:
+        f = self.fronts
+        return f[(f["case"] == case) & f["feasible"].astype(bool)]
+
+
+def _ranking(row: pd.Series) -> str:
+    return f"{row['ranking']} ({row['values']})"
+
+
+def _reach_benchmark(d: _Data):
+    best = d.points().groupby("topology")["accel_0_100_s"].min()
+    ours = "; ".join(f"{t} {v:.2f} s" for t, v in best.items())
+    every = set(best.index) >= set(PAPER_TOPOLOGIES)
+    return ours, bool(every and (best <= ACCEL_BENCHMARK_S).all())
+
+
+def _power_at_benchmark(d: _Data):
+    kw = d.optima("table6")["total_kw"]
+    return "; ".join(f"{t} {v:.1f} kW" for t, v in kw.items()), bool((kw.round() >= 80).all())
+
+
+def _iwm_da_best_energy(d: _Data):
+    e = d.optima("table6")["energy_kwh_per_100km"]
+    ours = "; ".join(f"{t} {v:.2f}" for t, v in e.sort_values().items())
+    return ours, e.idxmin() == "IWM-DA"
+
+
+def _iwm_da_vs_case_study(d: _Data):
+    pct = d.optima("table6").loc["IWM-DA", "vs_case_study_pct"]
+    return f"IWM-DA {_pct(pct)}", bool(pct < -3.0)
+
+
+def _sm_sa_like_case_study(d: _Data):
+    sm, cs = d.optima("table6").loc["SM-SA"], d.case_study("table6")
+    kw_ok = abs(sm["front_kw"] / cs["front_kw"] - 1.0) <= 0.05
+    ratio_ok = cs["front_ratio"] < sm["front_ratio"] <= (1 + SLIGHTLY) * cs["front_ratio"]
+    battery_ok = sm["battery_kwh"] < cs["battery_kwh"]
+    ours = (
+        f"{sm['front_kw']:.1f} kW (case study {cs['front_kw']:g}), ratio {sm['front_ratio']:.2f} "
+        f"({cs['front_ratio']:.2f}), battery {sm['battery_kwh']:.2f} kWh "
+        f"({cs['battery_kwh']:.2f})"
+    )
+    return ours, bool(kw_ok and ratio_ok and battery_ok)
+
+
+def _best_is(objectives: str, best: str, case: str = PAPER_CASE, runner_up: str | None = None):
+    def check(d: _Data):
+        row = d.guide(objectives, case)
+        ok = row["best"] == best and (runner_up is None or row["runner_up"] == runner_up)
+        return _ranking(row), bool(ok)
+
+    return check
+
+
+def _in_wheel_best(d: _Data):
+    row = d.guide("energy+accel")
+    return _ranking(row), row["best"] in ("IWM-SA", "IWM-DA")
+
+
+def _table7_cheapest(d: _Data):
+    t = d.optima("table7")
+    cost = t["cost_usd"].sort_values()
+    return "; ".join(f"{k} {v:.0f} US$" for k, v in cost.items()), cost.index[0] == "SM-SA"
+
+
+def _table7_vs_case_study(topo: str, paper_pct: float, most_expensive: bool = False):
+    def check(d: _Data):
+        t = d.optima("table7")
+        pct = t.loc[topo, "vs_case_study_pct"]
+        ok = _about(pct, paper_pct)
+        ours = f"{topo} {_pct(pct)}"
+        if most_expensive:
+            ok = ok and t["cost_usd"].idxmax() == topo
+            ours += f"; most expensive: {t['cost_usd'].idxmax()}"
+        return ours, bool(ok)
+
+    return check
+
+
+def _iwm_da_most_expensive_at_benchmark(d: _Data):
+    cost = d.optima("table6")["cost_usd"].sort_values(ascending=False)
+    return "; ".join(f"{k} {v:.0f} US$" for k, v in cost.items()), cost.index[0] == "IWM-DA"
+
+
+def cheapest_by_accel(points: pd.DataFrame, levels: np.ndarray) -> pd.Series:
+    """Least cost (US$) of the designs in `points` reaching 100 km/h within each of `levels`
+    (s); NaN where none does."""
+    front = front_2d(points, ["accel", "cost"]).sort_values("accel_0_100_s")
+    front = front.assign(cost_usd=front["cost_usd"].cummin())
+    grid = pd.DataFrame({"accel_0_100_s": np.asarray(levels, float)})
+    found = pd.merge_asof(grid, front[["accel_0_100_s", "cost_usd"]], on="accel_0_100_s")
+    return found.set_index("accel_0_100_s")["cost_usd"]
+
+
+def _dm_da_cheaper_than_iwm_da(d: _Data, levels: int = 25):
+    pts = d.points()
+    dm, iw = pts[pts["topology"] == "DM-DA"], pts[pts["topology"] == "IWM-DA"]
+    if dm.empty or iw.empty:
+        raise KeyError("no DM-DA or IWM-DA front")
+    lo = max(dm["accel_0_100_s"].min(), iw["accel_0_100_s"].min())
+    hi = min(dm["accel_0_100_s"].max(), iw["accel_0_100_s"].max())
+    grid = np.linspace(lo, hi, levels)
+    saving = cheapest_by_accel(iw, grid) - cheapest_by_accel(dm, grid)
+    share = float((saving > 0).mean())
+    ours = (
+        f"DM-DA cheaper at {share:.0%} of {levels} levels {lo:.2f}-{hi:.2f} s, by "
+        f"{saving.min():.0f} to {saving.max():.0f} US$"
+    )
+    return ours, bool((saving > 0).all())
+
+
+def _iwm_sa_vs_sm_sa(d: _Data):
+    t6, t7 = d.optima("table6"), d.optima("table7")
+    extra = t7.loc["IWM-SA", "cost_usd"] / t7.loc["SM-SA", "cost_usd"] - 1.0
+    faster = t7.loc["IWM-SA", "accel_0_100_s"] < t7.loc["SM-SA", "accel_0_100_s"]
+    leaner = t6.loc["IWM-SA", "energy_kwh_per_100km"] < t6.loc["SM-SA", "energy_kwh_per_100km"]
+    ours = (
+        f"Table 7 cost {_pct(100 * extra)}, 0-100 {t7.loc['IWM-SA', 'accel_0_100_s']:.2f} s "
+        f"vs {t7.loc['SM-SA', 'accel_0_100_s']:.2f} s; Table 6 energy "
+        f"{t6.loc['IWM-SA', 'energy_kwh_per_100km']:.2f} vs "
+        f"{t6.loc['SM-SA', 'energy_kwh_per_100km']:.2f} kWh/100 km"
+    )
+    return ours, bool(0 < extra <= SLIGHTLY and faster and leaner)
+
+
+def _still_significant(d: _Data):
+    row = d.guide("energy+cost", FULL_PAYLOAD_CASE)
+    hv = d.scores("energy+cost", FULL_PAYLOAD_CASE)
+    gap = 100 * (1 - hv["SM-SA"] / hv.max())
+    return f"{_ranking(row)}; SM-SA {gap:.1f} % below the best", bool(gap <= SIGNIFICANT_PCT)
+
+
+def _not_significantly_different(d: _Data):
+    row = d.guide("accel+cost", FULL_PAYLOAD_CASE)
+    hv = d.scores("accel+cost", FULL_PAYLOAD_CASE)
+    ranked = row["ranking"].split(" > ")
+    gap = 100 * abs(hv["IWM-SA"] - hv["SM-SA"]) / max(hv["IWM-SA"], hv["SM-SA"])
+    ok = "IWM-SA" in ranked[:2] and gap <= SIGNIFICANT_PCT
+    return f"{_ranking(row)}; IWM-SA and SM-SA {gap:.1f} % apart", bool(ok)
+
+
+def _all_round(d: _Data):
+    row = d.guide("energy+accel+cost")
+    return _ranking(row), {row["best"], row["runner_up"]} == {"IWM-SA", "SM-SA"}
+
+
+def _payload_changes(d: _Data):
+    g = d.guidelines
+    best = g.pivot_table(index="objectives", columns="case", values="best", aggfunc="first")
+    changed = best.index[best[PAPER_CASE] != best[FULL_PAYLOAD_CASE]]
+    return (
+        "best changes for: " + (", ".join(changed) or "none"),
+        bool(len(changed)),
+    )
+
+
+def _dm_da_vs_sm_sa(d: _Data):
+    t6, t7 = d.optima("table6"), d.optima("table7")
+    cs = d.case_study("table6")
+    leaner = t6.loc["DM-DA", "energy_kwh_per_100km"] < cs["energy_kwh_per_100km"]
+    faster = t7.loc["DM-DA", "accel_0_100_s"] < t7.loc["SM-SA", "accel_0_100_s"]
+    ours = (
+        f"Table 6 energy {t6.loc['DM-DA', 'energy_kwh_per_100km']:.2f} vs case study "
+        f"{cs['energy_kwh_per_100km']:.2f}; Table 7 0-100 {t7.loc['DM-DA', 'accel_0_100_s']:.2f} "
+        f"vs SM-SA {t7.loc['SM-SA', 'accel_0_100_s']:.2f} s"
+    )
+    return ours, bool(leaner and faster)
+
+
+#: id -> (section, the paper's claim, what we compute, check, how "best" etc. is defined).
+_Check = Callable[[_Data], tuple[str, bool]]
+CLAIMS: dict[str, tuple[str, str, str, _Check, str]] = {
+    "accel_benchmark_reachable": (
+        "Multi-objective optimisation (Fig. 13)",
+        "For each topology it is possible to match or improve the 9.9 s 0-100 km/h benchmark",
+        "least 0-100 km/h time on each unladen front (s)",
+        _reach_benchmark,
+        "holds if all four topologies' fronts reach <= 9.9 s",
+    ),
+    "power_at_benchmark": (
+        "Multi-objective optimisation (Table 6)",
+        "At 9.9 s every topology's Pareto-optimal design needs a motor of at least 80 kW",
+        "total machine power of each Table 6 optimum (kW)",
+        _power_at_benchmark,
+        "total = per-machine kW x machines; compared after rounding to whole kW (the paper's "
+        "precision)",
+    ),
+    "iwm_da_best_energy_at_benchmark": (
+        "Multi-objective optimisation (Table 6)",
+        "IWM-DA gives the best energy efficiency at the benchmark acceleration",
+        "energy of each Table 6 optimum (kWh/100 km)",
+        _iwm_da_best_energy,
+        "best = least CADC energy among the unladen Table 6 optima",
+    ),
+    "iwm_da_3pct_better": (
+        "Multi-objective optimisation (Table 6)",
+        "IWM-DA improves energy by more than 3 % over the case study",
+        "IWM-DA Table 6 energy relative to the case study (%)",
+        _iwm_da_vs_case_study,
+        "case study = 80 kW SM-SA, ratio 7.94, 96s2p, evaluated by our model; paper -3.3 %",
+    ),
+    "sm_sa_is_optimised_case_study": (
+        "Multi-objective optimisation (Table 6)",
+        "The optimised SM-SA keeps the 80 kW motor with a slightly larger gear ratio and a "
+        "smaller battery than the case study",
+        "SM-SA Table 6 optimum against the case study",
+        _sm_sa_like_case_study,
+        f"~80 kW = within 5 %; slightly larger ratio = larger by at most {SLIGHTLY:.0%}; "
+        "smaller battery = less nominal kWh",
+    ),
+    "in_wheel_best_energy_vs_accel": (
+        "Multi-objective optimisation (Fig. 13)",
+        "For maximum efficiency at a given acceleration an in-wheel topology is the best choice",
+        "energy-vs-0-100 2-D hypervolume per topology, unladen",
+        _in_wheel_best,
+        "best = largest 2-D hypervolume (guidelines.csv, energy+accel)",
+    ),
+    "iwm_da_best_energy_vs_accel": (
+        "Multi-objective optimisation; Conclusions",
+        "The best energy/acceleration trade-off is obtained with IWM-DA",
+        "energy-vs-0-100 2-D hypervolume per topology, unladen",
+        _best_is("energy+accel", "IWM-DA"),
+        "best = largest 2-D hypervolume (guidelines.csv, energy+accel)",
+    ),
+    "sm_sa_best_energy_vs_cost": (
+        "Multi-objective optimisation (Fig. 14); Conclusions",
+        "SM-SA gives the best energy/cost trade-off curve, IWM-SA the second best",
+        "energy-vs-cost 2-D hypervolume per topology, unladen",
+        _best_is("energy+cost", "SM-SA", runner_up="IWM-SA"),
+        "best = largest 2-D hypervolume (guidelines.csv, energy+cost); runner-up must be IWM-SA",
+    ),
+    "sm_sa_cheapest_at_energy_benchmark": (
+        "Multi-objective optimisation (Table 7)",
+        "At 16.45 kWh/100 km SM-SA is the cheapest powertrain",
+        "cost of each Table 7 optimum (US$)",
+        _table7_cheapest,
+        "cheapest = least cost among the unladen Table 7 optima",
+    ),
+    "sm_sa_cost_vs_case_study": (
+        "Multi-objective optimisation (Table 7)",
+        "The cheapest SM-SA is about 2.4 % cheaper than the case study (text: 2.3 %)",
+        "SM-SA Table 7 cost relative to the case study (%)",
+        _table7_vs_case_study("SM-SA", -2.4),
+        f"about = within {ABOUT_PP:g} percentage points or {ABOUT_SHARE:.0%} of the paper's "
+        "value, whichever is larger",
+    ),
+    "iwm_sa_cost_vs_case_study": (
+        "Multi-objective optimisation (Table 7)",
+        "IWM-SA is about 1 % more expensive than the case study (table: +0.9 %)",
+        "IWM-SA Table 7 cost relative to the case study (%)",
+        _table7_vs_case_study("IWM-SA", 0.9),
+        f"about = within {ABOUT_PP:g} percentage points of +0.9 %",
+    ),
+    "iwm_da_cost_vs_case_study": (
+        "Multi-objective optimisation (Table 7)",
+        "IWM-DA is about 26 % more expensive than the case study, the most expensive",
+        "IWM-DA Table 7 cost relative to the case study (%); the dearest Table 7 optimum",
+        _table7_vs_case_study("IWM-DA", 26.0, most_expensive=True),
+        f"about = within {ABOUT_SHARE:.0%} of +26 % (6.5 points); and the dearest in Table 7",
+    ),
+    "iwm_da_most_expensive_at_accel_benchmark": (
+        "Multi-objective optimisation (Table 6); IWM-DA",
+        "IWM-DA, best for energy at 9.9 s, is also the most expensive powertrain",
+        "cost of each Table 6 optimum (US$)",
+        _iwm_da_most_expensive_at_benchmark,
+        "most expensive = highest cost among the unladen Table 6 optima",
+    ),
+    "dm_da_improves_on_sm_sa": (
+        "DM-DA",
+        "DM-DA improves energy and acceleration over the baseline and SM-SA",
+        "DM-DA Table 6 energy vs the case study; Table 7 0-100 km/h vs SM-SA",
+        _dm_da_vs_sm_sa,
+        "at 9.9 s less energy than the case study, and at 16.45 kWh/100 km faster than SM-SA",
+    ),
+    "dm_da_cheaper_than_iwm_da_for_accel": (
+        "DM-DA",
+        "DM-DA is much cheaper than IWM-DA for a given acceleration",
+        "least cost reaching each 0-100 km/h level, DM-DA vs IWM-DA fronts (unladen)",
+        _dm_da_cheaper_than_iwm_da,
+        "levels spaced evenly over the 0-100 range both fronts cover; holds if DM-DA's least "
+        "cost is below IWM-DA's at every level",
+    ),
+    "iwm_sa_vs_sm_sa": (
+        "IWM-SA",
+        "IWM-SA is slightly more expensive than SM-SA, with better energy and acceleration",
+        "IWM-SA vs SM-SA: Table 7 cost and 0-100 km/h, Table 6 energy",
+        _iwm_sa_vs_sm_sa,
+        f"slightly = 0 to {SLIGHTLY:.0%} dearer at 16.45 kWh/100 km (Table 7), faster there, "
+        "and less energy at 9.9 s (Table 6)",
+    ),
+    "guide_pure_energy": (
+        "Conclusions (Fig. 15)",
+        "For pure energy efficiency IWM-DA is the best",
+        "least CADC energy on each unladen front (kWh/100 km)",
+        _best_is("energy", "IWM-DA"),
+        "best = least value over the front (guidelines.csv, energy)",
+    ),
+    "guide_pure_performance": (
+        "Conclusions (Fig. 15)",
+        "For pure driving performance DM-DA is the best",
+        "least 0-100 km/h time on each unladen front (s)",
+        _best_is("accel", "DM-DA"),
+        "best = least value over the front (guidelines.csv, accel)",
+    ),
+    "guide_cheap": (
+        "Conclusions (Fig. 15)",
+        "For a cheap vehicle SM-SA is the best",
+        "least powertrain cost on each unladen front (US$)",
+        _best_is("cost", "SM-SA"),
+        "best = least value over the front (guidelines.csv, cost)",
+    ),
+    "guide_cheap_performance": (
+        "Conclusions (Fig. 15)",
+        "For a cheap vehicle with good performance IWM-SA is the best",
+        "cost-vs-0-100 2-D hypervolume per topology, unladen",
+        _best_is("accel+cost", "IWM-SA"),
+        "best = largest 2-D hypervolume (guidelines.csv, accel+cost)",
+    ),
+    "guide_all_round": (
+        "IWM-DA (Fig. 15)",
+        "For a general all-round vehicle IWM-SA and SM-SA are likely the best",
+        "3-D hypervolume per topology (energy, 0-100, cost), unladen",
+        _all_round,
+        "holds if IWM-SA and SM-SA have the two largest 3-D hypervolumes (guidelines.csv, "
+        "energy+accel+cost)",
+    ),
+    "payload_changes_results": (
+        "Robustness of solutions; Conclusions",
+        "With the full payload the results change significantly",
+        "best topology per objective set, unladen vs full payload",
+        _payload_changes,
+        "holds if the best topology of at least one objective set differs (guidelines.csv)",
+    ),
+    "payload_iwm_sa_best_energy_vs_accel": (
+        "Robustness of solutions (Fig. 16)",
+        "With full payload IWM-SA is best for efficiency vs driveability, IWM-DA second",
+        "energy-vs-0-100 2-D hypervolume per topology, full payload",
+        _best_is("energy+accel", "IWM-SA", FULL_PAYLOAD_CASE, runner_up="IWM-DA"),
+        "best = largest 2-D hypervolume (guidelines.csv, full_payload energy+accel)",
+    ),
+    "payload_sm_sa_still_energy_vs_cost": (
+        "Robustness of solutions (Fig. 17)",
+        "With full payload SM-SA is still significant for efficiency vs cost",
+        "energy-vs-cost 2-D hypervolume per topology, full payload",
+        _still_significant,
+        f"significant = SM-SA's hypervolume within {SIGNIFICANT_PCT:g} % of the best (or best)",
+    ),
+    "payload_iwm_sa_like_sm_sa_accel_vs_cost": (
+        "Robustness of solutions",
+        "With full payload IWM-SA is still good for driveability vs cost but not significantly "
+        "different from SM-SA",
+        "cost-vs-0-100 2-D hypervolume per topology, full payload",
+        _not_significantly_different,
+        f"good = IWM-SA in the top two; not significantly different = hypervolumes within "
+        f"{SIGNIFICANT_PCT:g} % of the larger",
+    ),
+}
+
+
+def conclusions(
+    fronts: pd.DataFrame, tables: Mapping[str, pd.DataFrame], guidelines: pd.DataFrame
+) -> pd.DataFrame:
+    """Each conclusion of the paper checked on our numbers, one row each: id, section, claim,
+    quantity, ours (our values), holds and a note defining the test. `tables` are the report's
+    optimum tables by name (table6, table7, with the case-study rows), `guidelines` its
+    guideline table of every case. A claim whose inputs are missing does not hold."""
+    data = _Data(fronts, tables, guidelines)
+    rows = []
+    for key, (section, claim, quantity, check, note) in CLAIMS.items():
+        try:
+            ours, holds = check(data)
+        except KeyError as exc:
+            ours, holds, note = "-", False, f"cannot be checked: {exc.args[0]}; {note}"
+        rows.append(
+            {
+                "id": key,
+                "section": section,
+                "claim": claim,
+                "quantity": quantity,
+                "ours": ours,
+                "holds": bool(holds),
+                "note": note,
+            }
+        )
+    return pd.DataFrame(rows)
