@@ -25,7 +25,7 @@ def test_paper_study_is_the_papers_problem():
         ("unladen", 0.0),
         ("full_payload", 395.0),
     ]
-    assert [o.name for o in study.optima] == ["table6", "table7"]
+    assert [o.name for o in study.optima] == ["table6", "table7", "table7_at_benchmark"]
 
 
 def test_examples_copy_is_the_packaged_study():

@@ -67,9 +67,20 @@ PAPER_TABLE7 = _rows(
         "IWM-DA": (65, 20, NAN, NAN, 23.3, NAN, 11300, 6.0, 26.0),
     }
 )
-PAPER_TABLES = {"table6": PAPER_TABLE6, "table7": PAPER_TABLE7}
+# `table7_at_benchmark` reads Table 7 as the paper's rows suggest: the cheapest design whose
+# energy is at the benchmark (16.40-16.45), not below it; every printed Table 7 row costs more
+# than the same topology's Table 6 row, which already meets 16.45 (docs/paper-reproduction.md).
+PAPER_TABLES = {
+    "table6": PAPER_TABLE6,
+    "table7": PAPER_TABLE7,
+    "table7_at_benchmark": PAPER_TABLE7,
+}
 #: Optimum name -> the paper's table.
-TABLES = {"table6": "Table 6", "table7": "Table 7"}
+TABLES = {
+    "table6": "Table 6",
+    "table7": "Table 7",
+    "table7_at_benchmark": "Table 7, read as energy at 16.40-16.45",
+}
 #: Figure stem (`front_plots.figure_stem`) -> the paper's figure number.
 FIGURES = {
     "energy_vs_accel_unladen": 13,
@@ -112,7 +123,7 @@ def with_paper(table: pd.DataFrame, name: str) -> pd.DataFrame:
     twins = values.reindex(key).set_index(table.index)
     twins[table["case"] != PAPER_CASE] = np.nan
     out = pd.concat([table.drop(columns="on_bound"), twins], axis=1)
-    column = {"table6": "energy_kwh_per_100km", "table7": "cost_usd"}[name]
+    column = "energy_kwh_per_100km" if name == "table6" else "cost_usd"
     out[f"{column}_diff_pct"] = 100.0 * (out[column] / out[f"paper_{column}"] - 1.0)
     out["on_bound"] = table["on_bound"]
     return out
