@@ -310,11 +310,54 @@ def _iwm_sa_vs_sm_sa(d: _Data):
     return ours, bool(0 < extra <= SLIGHTLY and faster and leaner)
 
 
+ENERGY_BAND = 0.05  # kWh/100 km: designs "at" an energy level are this close below it
+
+
+def cost_at_energy(points: pd.DataFrame, levels: np.ndarray) -> pd.DataFrame:
+    """Least powertrain cost (US$) per topology among its front designs whose CADC energy is
+    within `ENERGY_BAND` below each of `levels` (kWh/100 km): the lower edge of each topology's
+    cloud in the paper's Figure 14. Rows: levels; columns: topologies; NaN where none is."""
+    out = {}
+    energy = points["energy_kwh_per_100km"].to_numpy()
+    for topo, idx in points.groupby("topology").indices.items():
+        e, c = energy[idx], points["cost_usd"].to_numpy()[idx]
+        near = (e[None, :] <= levels[:, None]) & (e[None, :] > levels[:, None] - ENERGY_BAND)
+        out[topo] = np.where(near, c[None, :], np.inf).min(axis=1)
+    table = pd.DataFrame(out, index=pd.Index(levels, name="energy_kwh_per_100km"))
+    return table.replace(np.inf, np.nan)
+
+
+def _cost_at_equal_energy(case: str, levels: int = 20):
+    """Mean cost at equal energy over the energy range every topology's front covers, by
+    topology, cheapest first (as text) and the ranking."""
+
+    def rank(d: _Data) -> tuple[str, pd.Series]:
+        pts = d.points(case)
+        spans = pts.groupby("topology")["energy_kwh_per_100km"].agg(["min", "max"])
+        lo, hi = spans["min"].max() + ENERGY_BAND, spans["max"].min()
+        if not hi > lo:
+            raise KeyError(f"{case}: the topologies' fronts share no energy range")
+        table = cost_at_energy(pts, np.linspace(lo, hi, levels)).dropna()
+        if table.empty:
+            raise KeyError(f"{case}: no energy level where every topology has a design")
+        mean = table.mean().sort_values()
+        text = " < ".join(f"{t} {v:.0f}" for t, v in mean.items())
+        return f"mean US$ at equal energy, {lo:.2f}-{hi:.2f} kWh/100 km: {text}", mean
+
+    return rank
+
+
+def _sm_sa_best_at_equal_energy(d: _Data):
+    text, mean = _cost_at_equal_energy(PAPER_CASE)(d)
+    hv = d.guide("energy+cost")
+    ok = list(mean.index[:2]) == ["SM-SA", "IWM-SA"]
+    return f"{text}; 2-D hypervolume: {_ranking(hv)}", bool(ok)
+
+
 def _still_significant(d: _Data):
-    row = d.guide("energy+cost", FULL_PAYLOAD_CASE)
-    hv = d.scores("energy+cost", FULL_PAYLOAD_CASE)
-    gap = 100 * (1 - hv["SM-SA"] / hv.max())
-    return f"{_ranking(row)}; SM-SA {gap:.1f} % below the best", bool(gap <= SIGNIFICANT_PCT)
+    text, mean = _cost_at_equal_energy(FULL_PAYLOAD_CASE)(d)
+    gap = 100 * (mean["SM-SA"] / mean.min() - 1)
+    return f"{text}; SM-SA {gap:.1f} % above the cheapest", bool(gap <= SIGNIFICANT_PCT)
 
 
 def _not_significantly_different(d: _Data):
@@ -412,9 +455,12 @@ CLAIMS: dict[str, tuple[str, str, str, _Check, str]] = {
     "sm_sa_best_energy_vs_cost": (
         "Multi-objective optimisation (Fig. 14); Conclusions",
         "SM-SA gives the best energy/cost trade-off curve, IWM-SA the second best",
-        "energy-vs-cost 2-D hypervolume per topology, unladen",
-        _best_is("energy+cost", "SM-SA", runner_up="IWM-SA"),
-        "best = largest 2-D hypervolume (guidelines.csv, energy+cost); runner-up must be IWM-SA",
+        "least cost at equal CADC energy along each unladen front (the lower edge of Fig. 14)",
+        _sm_sa_best_at_equal_energy,
+        "best = least mean cost over 20 energy levels every front covers, counting designs "
+        f"within {ENERGY_BAND} kWh/100 km below each level; runner-up must be IWM-SA. Not the "
+        "2-D hypervolume: within a topology energy and cost do not conflict in our model (its "
+        "leanest design is also its cheapest), so its 2-D front is one design",
     ),
     "sm_sa_cheapest_at_energy_benchmark": (
         "Multi-objective optimisation (Table 7)",
@@ -528,9 +574,10 @@ CLAIMS: dict[str, tuple[str, str, str, _Check, str]] = {
     "payload_sm_sa_still_energy_vs_cost": (
         "Robustness of solutions (Fig. 17)",
         "With full payload SM-SA is still significant for efficiency vs cost",
-        "energy-vs-cost 2-D hypervolume per topology, full payload",
+        "least cost at equal CADC energy along each full-payload front (Fig. 17)",
         _still_significant,
-        f"significant = SM-SA's hypervolume within {SIGNIFICANT_PCT:g} % of the best (or best)",
+        f"significant = SM-SA's mean cost at equal energy within {SIGNIFICANT_PCT:g} % of the "
+        "cheapest topology's (or the cheapest); levels as for sm_sa_best_energy_vs_cost",
     ),
     "payload_iwm_sa_like_sm_sa_accel_vs_cost": (
         "Robustness of solutions",
