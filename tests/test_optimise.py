@@ -157,3 +157,30 @@ def test_sigkill_then_resume_matches_an_uninterrupted_run(tmp_path):
     hv_b = hypervolume(b[cols].to_numpy(), ideal, nadir)
     assert abs(hv_b - hv_a) <= 0.005 * hv_a
     pd.testing.assert_frame_equal(a, b)  # the random stream is in the checkpoint: exact
+
+
+def test_fingerprint_follows_the_vehicle_contents_not_its_path(tmp_path):
+    from importlib import resources
+
+    from evpowertrain.vehicle import BASELINE
+
+    text = (resources.files("evpowertrain") / "data" / BASELINE).read_text()
+    (tmp_path / "car.toml").write_text(text.replace('map_file = "', 'map_file = "'))
+    study_text = 'name = "t"\nvehicle = "car.toml"\ntopologies = ["SM-SA"]\n'
+    study_text += 'objectives = ["energy", "accel"]\n'
+    (tmp_path / "s.toml").write_text(study_text)
+    study = load_study(tmp_path / "s.toml")
+    before = fingerprint(study, study.cases[0], "SM-SA")
+    (tmp_path / "car.toml").write_text(
+        text.replace("kerb_mass_kg = 1521.0", "kerb_mass_kg = 1600.0")
+    )
+    after = load_study(tmp_path / "s.toml")
+    assert fingerprint(after, after.cases[0], "SM-SA") != before
+
+
+def test_checkpoint_names_are_safe_for_any_topology(tmp_path, study):
+    from evpowertrain.study_run import checkpoint_path
+
+    path = checkpoint_path(tmp_path, study.cases[0], "central/in-wheel")
+    assert path.parent == tmp_path / "checkpoints"
+    assert path.name == "unladen__central-in-wheel.pkl"

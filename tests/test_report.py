@@ -315,8 +315,8 @@ def test_report_from_a_tiny_real_run(tmp_path, paper_study):
     assert set(table6["topology"]) == {"SM-SA", "IWM-SA"}
 
 
-def test_cost_at_equal_energy_is_the_lower_edge_of_each_cloud():
-    from evpowertrain.studies.paper import ENERGY_BAND, cost_at_energy
+def test_cost_for_a_given_energy_is_the_least_cost_at_or_below_it():
+    from evpowertrain.studies.paper import cost_at_energy
 
     points = pd.DataFrame(
         {
@@ -325,9 +325,8 @@ def test_cost_at_equal_energy_is_the_lower_edge_of_each_cloud():
             "cost_usd": [9000.0, 8500.0, 9900.0, 8800.0, 9200.0],
         }
     )
-    table = cost_at_energy(points, np.array([16.03, 16.30, 16.20]))
-    assert ENERGY_BAND == 0.05
-    # At 16.03: A's designs at 16.00 and 16.02 are within the band; the cheaper is 8500.
-    assert table.loc[16.03, "A"] == 8500.0 and table.loc[16.03, "B"] == 8800.0
-    assert table.loc[16.30, "A"] == 9900.0 and table.loc[16.30, "B"] == 9200.0
-    assert table.loc[16.20].isna().all()  # nobody is within 0.05 below 16.20
+    table = cost_at_energy(points, np.array([15.90, 16.01, 16.03, 16.30]))
+    assert table.loc[15.90].isna().all()  # nobody is that lean
+    assert table.loc[16.01, "A"] == 9000.0 and table.loc[16.01, "B"] == 8800.0
+    assert table.loc[16.03, "A"] == 8500.0  # the 16.02 design is cheaper than the 16.00 one
+    assert table.loc[16.30, "A"] == 8500.0 and table.loc[16.30, "B"] == 8800.0

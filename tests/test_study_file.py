@@ -106,6 +106,25 @@ def test_on_bound_names_the_variables_at_a_bound():
         (HEAD + 'vehicle = "missing.toml"\n', "vehicle file = "),
         (HEAD + 'battery = "volts"\n', "battery must be one of"),
         ("name = 'x'\ntopologies = [\n", "malformed TOML"),
+        (HEAD + "seed = -3\n", "seed = -3 is not allowed"),
+        (
+            HEAD + "[hypervolume]\nideal = { energy = 13 }\nnadir = { energy = 20, accel = 9 }\n",
+            "hypervolume.ideal must give every objective",
+        ),
+        (
+            HEAD + "[hypervolume]\nideal = { energy = 13, accel = 3 }\n",
+            "hypervolume.nadir must give every objective",
+        ),
+        (
+            HEAD + "[hypervolume]\nideal = { energy = 13, accel = 3 }\n"
+            "nadir = { energy = 13, accel = 9 }\n",
+            "ideal and nadir of 'energy' are both 13",
+        ),
+        (
+            HEAD
+            + "[sweep]\ntopologies = ['SM-SA']\nresolution = { SM-SA = { battery_kwh = 0 } }\n",
+            "greater than 0",
+        ),
     ],
 )
 def test_bad_study_files_get_one_line_errors(tmp_path, text, message):

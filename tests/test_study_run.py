@@ -116,7 +116,7 @@ def test_evpt_sweep_compares_with_the_run(run):
     assert done.returncode == 0, done.stderr
     assert "hypervolume: optimiser" in done.stdout
     table = pd.read_csv(out / "sweep_front.csv")
-    assert set(np.round(table["front_kw"], 6)) <= {10.0, 30.0, 50.0, 70.0, 90.0, 110.0, 120.0}
+    assert set(np.round(table["front_kw"], 6)) <= {10.0, 30.0, 50.0, 70.0, 90.0, 110.0, 125.0}
     bad = _evpt("sweep", str(run / "small.toml"), "--topology", "DM-DA", "--out", str(out))
     assert bad.returncode == 2
     assert bad.stderr.startswith("error: --topology = 'DM-DA' is not allowed")
@@ -126,3 +126,18 @@ def test_evpt_report_refuses_a_folder_without_results(tmp_path):
     done = _evpt("report", str(tmp_path))
     assert done.returncode == 2
     assert "written by evpt optimise" in done.stderr
+
+
+def test_evpt_report_refuses_half_written_results(run, tmp_path):
+    import shutil
+
+    broken = tmp_path / "broken"
+    shutil.copytree(run / "out", broken, ignore=shutil.ignore_patterns("*.png", "*.svg"))
+    (broken / "study.json").write_text((broken / "study.json").read_text()[:40])
+    done = _evpt("report", str(broken))
+    assert done.returncode == 2 and "cannot read its results" in done.stderr
+    assert "Traceback" not in done.stderr
+    (broken / "study.json").write_text((run / "out" / "study.json").read_text())
+    (broken / "fronts.csv").write_text("")
+    done = _evpt("report", str(broken))
+    assert done.returncode == 2 and "Traceback" not in done.stderr

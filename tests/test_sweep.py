@@ -42,13 +42,17 @@ def _dominates(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 def test_points_are_evenly_spaced_bound_to_bound(study):
-    front_kw, battery_kwh = grid_axes(study.space("IWM-SA"), 5)  # 10-120 kW, 15-35 kWh
+    front_kw, battery_kwh = grid_axes(_iwm_sa(study), 5)  # 10-120 kW, 15-35 kWh
     assert front_kw == pytest.approx([10.0, 37.5, 65.0, 92.5, 120.0])
     assert battery_kwh == pytest.approx([15.0, 20.0, 25.0, 30.0, 35.0])
 
 
+def _iwm_sa(study):
+    return design_space(study.base_vehicle, "IWM-SA", bounds={"front_kw": (10.0, 120.0)})
+
+
 def test_resolution_steps_from_the_lower_bound_and_keeps_the_upper(study):
-    space = study.space("IWM-SA")
+    space = _iwm_sa(study)
     front_kw, battery_kwh = grid_axes(space, 3, {"front_kw": 25.0})
     assert front_kw == pytest.approx([10.0, 35.0, 60.0, 85.0, 110.0, 120.0])
     assert battery_kwh == pytest.approx([15.0, 25.0, 35.0])
@@ -62,7 +66,7 @@ def test_resolution_steps_from_the_lower_bound_and_keeps_the_upper(study):
 
 
 def test_whole_cells_are_rounded_and_unique(leaf):
-    space = design_space(leaf, "IWM-SA", "cells", {"cells": (100, 110)})
+    space = design_space(leaf, "IWM-SA", "cells", {"cells": (100, 110), "front_kw": (10, 120)})
     front_kw, cells = grid_axes(space, 4)
     assert front_kw == pytest.approx([10.0, 46.666667, 83.333333, 120.0])
     assert cells.tolist() == [100.0, 103.0, 107.0, 110.0]

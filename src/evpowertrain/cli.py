@@ -245,7 +245,7 @@ def sweep_command(
     from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
 
     from evpowertrain.study import load_study
-    from evpowertrain.study_run import objective_matrix, run_sweep
+    from evpowertrain.study_run import objective_matrix, problem_for, run_sweep
     from evpowertrain.sweep import compare
     from evpowertrain.topology import topology as find_topology
 
@@ -264,7 +264,12 @@ def sweep_command(
         if not sep:
             raise invalid("--resolution", item, "VARIABLE=STEP, e.g. front_kw=1")
     out = Path(out or study.output)
+    if out.exists() and not out.is_dir():
+        raise invalid("--out", str(out), "a folder (this is a file)")
     out.mkdir(parents=True, exist_ok=True)
+    from evpowertrain.sweep import grid_axes, grid_size
+
+    grid_size(grid_axes(study.space(topo), points or study.sweep.points_for(topo), steps or None))
     with Progress(
         *Progress.get_default_columns()[:-1],
         MofNCompleteColumn(),
@@ -281,13 +286,25 @@ def sweep_command(
             on_batch=lambda done, total: progress.update(task, completed=done, total=total),
         )
     path = out / "sweep_front.csv"
+    if path.is_file():  # keep the rows of other cases and topologies (e.g. the study's sweeps)
+        old = pd.read_csv(path)
+        if {"case", "topology"} <= set(old.columns):
+            old = old[(old["case"] != chosen.name) | (old["topology"] != topo)]
+            table = pd.concat([old, table], ignore_index=True) if len(old) else table
     table.to_csv(path, index=False, float_format="%.10g")
     console.print(
         f"{result.evaluated:,} designs, {result.feasible:,} feasible, "
-        f"{len(table)} on the front: {path}"
+        f"{len(result.x)} on the front: {path}"
     )
     if result.closest_x is not None:
-        console.print("no feasible design on the grid")
+        from evpowertrain.study_run import no_feasible_message
+
+        problem = problem_for(study, chosen, topo)
+        console.print(
+            no_feasible_message(problem, result).replace(
+                "no feasible design", "no feasible design on the grid", 1
+            )
+        )
     fronts_path = out / "fronts.csv"
     if fronts_path.is_file() and len(result.f):
         fronts = pd.read_csv(fronts_path)

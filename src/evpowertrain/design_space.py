@@ -22,12 +22,14 @@ from evpowertrain.vehicle import Vehicle
 
 BATTERY_KINDS = ("energy", "cells")
 
-# Default bounds (per machine). Wide enough that the paper's optima (Tables 6-7) sit inside:
-# central 80-84 kW at 8.0-8.1:1, in-wheel 2 x 17 to 2 x 65 kW, packs of 20.5-24 kWh. Ratios
+# Default bounds (per machine). Every topology may have at most 250 kW of machines in total, so
+# that fronts compare at equal power (the quickest designs sit at this bound); that is wide
+# enough for the paper's optima (Tables 6-7: central 80-84 kW at 8.0-8.1:1, in-wheel 2 x 17 to
+# 2 x 62 kW; IWM-DA's Table 7 front pair of 2 x 65 kW is the one exception) and for ours. Ratios
 # above ~8.3 cannot reach the CADC's 150 km/h within the machine's speed limit: such designs are
 # infeasible (a constraint), not outside the space.
-_CENTRAL_KW = {1: (30.0, 250.0), 2: (15.0, 150.0)}  # by number of driven axles
-_IN_WHEEL_KW = {1: (10.0, 120.0), 2: (5.0, 100.0)}
+_CENTRAL_KW = {1: (30.0, 250.0), 2: (15.0, 125.0)}  # by number of driven axles
+_IN_WHEEL_KW = {1: (10.0, 125.0), 2: (5.0, 62.5)}
 _RATIO = (4.0, 12.0)
 _BATTERY_KWH = (15.0, 35.0)
 

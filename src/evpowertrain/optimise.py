@@ -175,6 +175,12 @@ def _save(path: Path, state: RunState) -> None:
     os.replace(tmp, path)
 
 
+def check_checkpoint(path: Path, fingerprint: str) -> None:
+    """Raise the error `optimise(resume=True)` would, if `path` exists and does not match."""
+    if path.exists():
+        _load(path, fingerprint)
+
+
 def _load(path: Path, fingerprint: str) -> RunState:
     try:
         with open(path, "rb") as fh:

@@ -687,7 +687,8 @@ def _sweep_lines(sweep: pd.DataFrame) -> list[str]:
 
 
 def _conclusion_lines(checks: pd.DataFrame) -> list[str]:
-    view = checks[["id", "section", "claim", "quantity", "ours", "holds", "note"]].copy()
+    columns = ["id", "section", "claim", "quantity", "ours", "holds", "note", "why_not"]
+    view = checks[[c for c in columns if c in checks]].copy()
     view["holds"] = view["holds"].map(lambda h: "holds" if h else "**does not hold**")
     return [
         "## The paper's conclusions, checked on our numbers",

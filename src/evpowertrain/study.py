@@ -69,7 +69,7 @@ class Algorithm(_Model):
     """NSGA-II settings (pymoo)."""
 
     population: Annotated[int, Field(ge=4, le=100_000)] = 100
-    generations: Annotated[int, Field(ge=1, le=100_000)] = 120
+    generations: Annotated[int, Field(ge=1, le=100_000)] = 150
 
 
 class Optimum(_Model):
@@ -100,7 +100,15 @@ class Sweep(_Model):
 
     topologies: list[str] = Field(default_factory=list)
     points: Annotated[int, Field(ge=2, le=100_000)] | dict[str, Annotated[int, Field(ge=2)]] = 20
+    resolution: dict[str, dict[str, Annotated[float, Field(gt=0)]]] = Field(
+        default_factory=dict, description="per topology, a step per variable (its unit)"
+    )
     cases: list[str] = Field(default_factory=list)
+
+    def resolution_for(self, topo: str) -> dict[str, float] | None:
+        """Steps per variable for `topo` (None: `points` for every variable)."""
+        name = topology(topo).name
+        return next((v for k, v in self.resolution.items() if topology(k).name == name), None)
 
     def points_for(self, topo: str) -> int:
         """Points per variable for `topo` (one number for all, or one per topology)."""
@@ -129,7 +137,7 @@ class Study(_Model):
     cases: Annotated[list[Case], Field(min_length=1)] = [Case(name="unladen")]
     bounds: dict[str, dict[str, tuple[float, float]]] = Field(default_factory=dict)
     algorithm: Algorithm = Algorithm()
-    seed: int = 1
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 1
     output: str = "results/study"
     optima: list[Optimum] = Field(default_factory=list)
     hypervolume: Hypervolume = Hypervolume()
@@ -174,17 +182,36 @@ class Study(_Model):
                 raise ValueError(
                     f"sweep.topologies: {name!r} is not in topologies {self.topologies}"
                 )
+        for key in self.sweep.resolution:
+            if topology(key).name not in [topology(t).name for t in self.sweep.topologies]:
+                raise ValueError(f"sweep.resolution.{key} names a topology not in sweep.topologies")
         if isinstance(self.sweep.points, dict):
             for name in self.sweep.topologies:
                 self.sweep.points_for(name)
         for name in self.sweep.cases:
             if name not in cases:
                 raise ValueError(f"sweep.cases: {name!r} is not one of the cases {cases}")
-        for section in (self.hypervolume.ideal, self.hypervolume.nadir):
+        hv = self.hypervolume
+        for section in (hv.ideal, hv.nadir):
             for key in section:
                 if metric(key).name not in self.objectives:
                     raise ValueError(
                         f"hypervolume: {key!r} is not one of the objectives {self.objectives}"
+                    )
+        if hv.ideal or hv.nadir:
+            for part, section in (("ideal", hv.ideal), ("nadir", hv.nadir)):
+                named = {metric(k).name for k in section}
+                if named != set(self.objectives):
+                    raise ValueError(
+                        f"hypervolume.{part} must give every objective {self.objectives} "
+                        f"(it gives {sorted(named)}), or leave both ideal and nadir out"
+                    )
+            ideal = {metric(k).name: v for k, v in hv.ideal.items()}
+            nadir = {metric(k).name: v for k, v in hv.nadir.items()}
+            for name in self.objectives:
+                if ideal[name] == nadir[name]:
+                    raise ValueError(
+                        f"hypervolume: ideal and nadir of {name!r} are both {ideal[name]:g}"
                     )
         return self
 

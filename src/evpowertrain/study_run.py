@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,10 +21,10 @@ import numpy as np
 import pandas as pd
 
 from evpowertrain.design_space import DesignSpace
-from evpowertrain.errors import invalid
+from evpowertrain.errors import EvptError, invalid
 from evpowertrain.evaluate import evaluate
-from evpowertrain.objectives import METRICS
-from evpowertrain.optimise import Progress, Result, optimise
+from evpowertrain.objectives import METRICS, metric
+from evpowertrain.optimise import Progress, Result, check_checkpoint, optimise
 from evpowertrain.problem import Bound, SizingProblem
 from evpowertrain.study import Case, Study
 from evpowertrain.sweep import SweepResult, compare, sweep
@@ -72,12 +74,27 @@ def front_table(study: Study, case: Case, space: DesignSpace, x: np.ndarray) -> 
 
 
 def fingerprint(study: Study, case: Case, topo: str) -> str:
-    """A digest of everything that shapes one optimisation run (for checkpoint matching)."""
+    """A digest of everything that shapes one optimisation run (for checkpoint matching): the
+    study's settings, the vehicle's contents (not its path), the cycles' traces, the case, the
+    topology and the package version."""
+    from evpowertrain import __version__
+
     data = study.model_dump(exclude={"output", "description", "base_dir", "optima", "sweep"})
+    data["vehicle"] = study.vehicle_for(case).model_dump(exclude={"base_dir", "sources"})
     data["case"] = case.model_dump()
     data["topology"] = topo
-    text = json.dumps(data, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    data["version"] = __version__
+    digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
+    for cycle in study.cycles.values():
+        for trace in (cycle.time_s, cycle.speed_mps, cycle.grade):
+            digest.update(np.ascontiguousarray(trace, dtype=float).tobytes())
+    return digest.hexdigest()[:16]
+
+
+def checkpoint_path(out: Path, case: Case, topo: str) -> Path:
+    """Where the run of `case` and `topo` checkpoints (topology names may hold '/')."""
+    safe = re.sub(r"[^A-Za-z0-9_\-]+", "-", topo)
+    return out / "checkpoints" / f"{case.name}__{safe}.pkl"
 
 
 def hv_scale(study: Study) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -87,8 +104,10 @@ def hv_scale(study: Study) -> tuple[np.ndarray | None, np.ndarray | None]:
     if not (hv.ideal and hv.nadir):
         return None, None
     sign = np.array([-1.0 if METRICS[o].maximise else 1.0 for o in study.objectives])
-    ideal = np.array([hv.ideal[o] for o in study.objectives]) * sign
-    nadir = np.array([hv.nadir[o] for o in study.objectives]) * sign
+    ideal_by = {metric(k).name: v for k, v in hv.ideal.items()}
+    nadir_by = {metric(k).name: v for k, v in hv.nadir.items()}
+    ideal = np.array([ideal_by[o] for o in study.objectives]) * sign
+    nadir = np.array([nadir_by[o] for o in study.objectives]) * sign
     return np.minimum(ideal, nadir), np.maximum(ideal, nadir)
 
 
@@ -114,6 +133,10 @@ def run_optimisations(
     """NSGA-II for every case x topology. Returns (fronts, history, no-feasible messages)."""
     fronts, history, infeasible = [], [], {}
     ideal, nadir = hv_scale(study)
+    if resume:  # refuse a folder of another study before anything runs, not at its turn
+        for case in study.cases:
+            for topo in study.topologies:
+                check_checkpoint(checkpoint_path(out, case, topo), fingerprint(study, case, topo))
     for case in study.cases:
         for topo in study.topologies:
             problem = problem_for(study, case, topo)
@@ -122,7 +145,7 @@ def run_optimisations(
                 study.algorithm.population,
                 study.algorithm.generations,
                 study.seed,
-                checkpoint=out / "checkpoints" / f"{case.name}__{topo}.pkl",
+                checkpoint=checkpoint_path(out, case, topo),
                 resume=resume,
                 fingerprint=fingerprint(study, case, topo),
                 ideal=ideal,
@@ -172,6 +195,8 @@ def run_sweep(
     problem = problem_for(study, case, topo)
     if points is None:  # for the variables without a resolution
         points = study.sweep.points_for(topo)
+    if resolution is None:
+        resolution = study.sweep.resolution_for(topo)
     result = sweep(problem, points, resolution, on_batch=on_batch)
     return front_table(study, case, problem.space, result.x), result
 
@@ -208,6 +233,9 @@ def sweep_check(
                     "case": case.name,
                     "topology": topo,
                     "points_per_variable": study.sweep.points_for(topo),
+                    "resolution": "; ".join(
+                        f"{k}={v:g}" for k, v in (study.sweep.resolution_for(topo) or {}).items()
+                    ),
                     "evaluated": result.evaluated,
                     "feasible": result.feasible,
                     "front_size": len(mine),
@@ -249,9 +277,9 @@ def run_study(
         study, out, resume=resume, on_generation=on_generation
     )
     files = [out / "fronts.csv", out / "hypervolume.csv"]
-    fronts.to_csv(files[0], index=False, float_format="%.10g")
-    history.to_csv(files[1], index=False, float_format="%.10g")
-    (out / "study.json").write_text(study.model_dump_json(indent=2))
+    write_atomic(files[0], fronts.to_csv(index=False, float_format="%.10g"))
+    write_atomic(files[1], history.to_csv(index=False, float_format="%.10g"))
+    write_atomic(out / "study.json", study.model_dump_json(indent=2))
     files.append(out / "study.json")
     check = None
     if study.sweep.topologies:
@@ -265,8 +293,8 @@ def run_study(
             else None,
         )
         files += [out / "sweep_front.csv", out / "sweep_check.csv"]
-        sweep_fronts.to_csv(files[-2], index=False, float_format="%.10g")
-        check.to_csv(files[-1], index=False, float_format="%.6g")
+        write_atomic(files[-2], sweep_fronts.to_csv(index=False, float_format="%.10g"))
+        write_atomic(files[-1], check.to_csv(index=False, float_format="%.6g"))
     if on_stage:
         on_stage("report and figures")
     from evpowertrain.report import write_report
@@ -275,10 +303,17 @@ def run_study(
     files += write_report(
         out, study, fronts, history, sweep_check=check, seconds=seconds, no_feasible=infeasible
     )
-    (out / "no_feasible.json").write_text(json.dumps(infeasible, indent=2))
+    write_atomic(out / "no_feasible.json", json.dumps(infeasible, indent=2))
     result = StudyResult(out, fronts, history, files, infeasible=infeasible)
     result.seconds = time.perf_counter() - start
     return result
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write `text` to `path` whole or not at all (a temporary file renamed over it)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 def report_from(out: Path) -> list[Path]:
@@ -286,15 +321,26 @@ def report_from(out: Path) -> list[Path]:
     from evpowertrain.report import write_report
     from evpowertrain.study import study_from_dict
 
-    path = out / "study.json"
-    if not path.is_file():
-        raise invalid("results folder", str(out), "a folder written by evpt optimise (study.json)")
-    study = study_from_dict(json.loads(path.read_text()), "study.json")
-    fronts = pd.read_csv(out / "fronts.csv", keep_default_na=True)
+    out = Path(out)
+    needed = ("study.json", "fronts.csv", "hypervolume.csv")
+    if not all((out / name).is_file() for name in needed):
+        raise invalid(
+            "results folder", str(out), f"a folder written by evpt optimise ({', '.join(needed)})"
+        )
+    try:
+        study = study_from_dict(json.loads((out / "study.json").read_text()), "study.json")
+        fronts = pd.read_csv(out / "fronts.csv", keep_default_na=True)
+        history = pd.read_csv(out / "hypervolume.csv")
+        check_path = out / "sweep_check.csv"
+        check = pd.read_csv(check_path) if check_path.is_file() else None
+    except (ValueError, pd.errors.ParserError) as exc:  # JSON and CSV parse errors
+        raise EvptError(f"results folder {out}: cannot read its results ({exc})") from None
+    missing = {"case", "topology", "feasible", "on_bound"} - set(fronts.columns)
+    if missing:
+        raise invalid(
+            f"{out}/fronts.csv columns", sorted(fronts.columns), f"also {sorted(missing)}"
+        )
     fronts["on_bound"] = fronts["on_bound"].fillna("")
-    history = pd.read_csv(out / "hypervolume.csv")
-    check_path = out / "sweep_check.csv"
-    check = pd.read_csv(check_path) if check_path.is_file() else None
     notes_path = out / "no_feasible.json"
     notes = json.loads(notes_path.read_text()) if notes_path.is_file() else None
     return write_report(out, study, fronts, history, sweep_check=check, no_feasible=notes)

@@ -310,39 +310,39 @@ def _iwm_sa_vs_sm_sa(d: _Data):
     return ours, bool(0 < extra <= SLIGHTLY and faster and leaner)
 
 
-ENERGY_BAND = 0.05  # kWh/100 km: designs "at" an energy level are this close below it
-
-
 def cost_at_energy(points: pd.DataFrame, levels: np.ndarray) -> pd.DataFrame:
-    """Least powertrain cost (US$) per topology among its front designs whose CADC energy is
-    within `ENERGY_BAND` below each of `levels` (kWh/100 km): the lower edge of each topology's
-    cloud in the paper's Figure 14. Rows: levels; columns: topologies; NaN where none is."""
+    """Least powertrain cost (US$) per topology among its front designs that use at most each of
+    `levels` (kWh/100 km): the lowest cost achievable for a given energy, as Table 7 takes it
+    at 16.45. Rows: levels; columns: topologies; NaN where no design is that lean."""
     out = {}
-    energy = points["energy_kwh_per_100km"].to_numpy()
-    for topo, idx in points.groupby("topology").indices.items():
-        e, c = energy[idx], points["cost_usd"].to_numpy()[idx]
-        near = (e[None, :] <= levels[:, None]) & (e[None, :] > levels[:, None] - ENERGY_BAND)
-        out[topo] = np.where(near, c[None, :], np.inf).min(axis=1)
-    table = pd.DataFrame(out, index=pd.Index(levels, name="energy_kwh_per_100km"))
-    return table.replace(np.inf, np.nan)
+    for topo, group in points.groupby("topology"):
+        front = group.sort_values("energy_kwh_per_100km")
+        curve = pd.DataFrame(
+            {
+                "energy_kwh_per_100km": front["energy_kwh_per_100km"].to_numpy(float),
+                "cost_usd": front["cost_usd"].cummin().to_numpy(float),
+            }
+        )
+        grid = pd.DataFrame({"energy_kwh_per_100km": np.asarray(levels, float)})
+        found = pd.merge_asof(grid, curve, on="energy_kwh_per_100km")
+        out[topo] = found["cost_usd"].to_numpy()
+    return pd.DataFrame(out, index=pd.Index(np.asarray(levels, float), name="energy_kwh_per_100km"))
 
 
 def _cost_at_equal_energy(case: str, levels: int = 20):
-    """Mean cost at equal energy over the energy range every topology's front covers, by
-    topology, cheapest first (as text) and the ranking."""
+    """Mean least cost for a given energy over the energy range every topology's front covers,
+    by topology, cheapest first (as text) and the ranking."""
 
     def rank(d: _Data) -> tuple[str, pd.Series]:
         pts = d.points(case)
         spans = pts.groupby("topology")["energy_kwh_per_100km"].agg(["min", "max"])
-        lo, hi = spans["min"].max() + ENERGY_BAND, spans["max"].min()
-        if not hi > lo:
+        lo, hi = spans["min"].max(), spans["max"].min()
+        if not hi >= lo:
             raise KeyError(f"{case}: the topologies' fronts share no energy range")
         table = cost_at_energy(pts, np.linspace(lo, hi, levels)).dropna()
-        if table.empty:
-            raise KeyError(f"{case}: no energy level where every topology has a design")
         mean = table.mean().sort_values()
         text = " < ".join(f"{t} {v:.0f}" for t, v in mean.items())
-        return f"mean US$ at equal energy, {lo:.2f}-{hi:.2f} kWh/100 km: {text}", mean
+        return f"mean least US$ for a given energy, {lo:.2f}-{hi:.2f} kWh/100 km: {text}", mean
 
     return rank
 
@@ -397,9 +397,92 @@ def _dm_da_vs_sm_sa(d: _Data):
     return ours, bool(leaner and faster)
 
 
+def _sm_sa_smallest_machine(d: _Data):
+    pts = d.points()
+    sm = pts[pts["topology"] == "SM-SA"]
+    if sm.empty:
+        raise KeyError("no SM-SA front")
+    small = sm.loc[sm["front_kw"].idxmin()]
+    leanest = small["energy_kwh_per_100km"] <= sm["energy_kwh_per_100km"].min() + 1e-9
+    slowest = small["accel_0_100_s"] >= sm["accel_0_100_s"].max() - 1e-9
+    ours = (
+        f"{small['front_kw']:.1f} kW, {small['accel_0_100_s']:.2f} s, "
+        f"{small['energy_kwh_per_100km']:.2f} kWh/100 km (SM-SA front: "
+        f"{sm['energy_kwh_per_100km'].min():.2f}-{sm['energy_kwh_per_100km'].max():.2f} kWh/100 "
+        f"km, {sm['accel_0_100_s'].min():.2f}-{sm['accel_0_100_s'].max():.2f} s)"
+    )
+    return ours, bool(_about(small["front_kw"], 60.0) and leanest and slowest)
+
+
+def _sm_sa_cheap_but_slow(d: _Data):
+    text, mean = _cost_at_equal_energy(PAPER_CASE)(d)
+    quickest = d.points().groupby("topology")["accel_0_100_s"].min().sort_values()
+    slow = "; quickest 0-100 per topology: " + ", ".join(
+        f"{t} {v:.2f} s" for t, v in quickest.items()
+    )
+    return text + slow, bool(mean.index[0] == "SM-SA" and quickest.index[-1] == "SM-SA")
+
+
+def _dm_da_dear_for_energy(d: _Data):
+    text, mean = _cost_at_equal_energy(PAPER_CASE)(d)
+    return text, bool(mean["DM-DA"] > mean["SM-SA"] and mean["DM-DA"] > mean["IWM-SA"])
+
+
+def _table7_sm_sa_like_case_study(d: _Data):
+    sm, cs = d.optima("table7").loc["SM-SA"], d.case_study("table7")
+    larger = cs["front_kw"] < sm["front_kw"] <= (1 + SLIGHTLY) * cs["front_kw"]
+    smaller_battery = sm["battery_kwh"] < cs["battery_kwh"]
+    ours = (
+        f"{sm['front_kw']:.1f} kW (case study {cs['front_kw']:g}), ratio {sm['front_ratio']:.2f}, "
+        f"battery {sm['battery_kwh']:.2f} kWh ({cs['battery_kwh']:.2f})"
+    )
+    return ours, bool(larger and smaller_battery)
+
+
+#: Where docs/paper-reproduction.md explains a claim that does not hold here.
+WHY = {
+    "table6": "docs/paper-reproduction.md section 9",
+    "table7": "docs/paper-reproduction.md section 10",
+    "fronts": "docs/paper-reproduction.md section 11",
+}
+
+WHY_BY_ID = {"sm_sa_smallest_machine": "docs/paper-reproduction.md section 4.9"}
+
 #: id -> (section, the paper's claim, what we compute, check, how "best" etc. is defined).
 _Check = Callable[[_Data], tuple[str, bool]]
 CLAIMS: dict[str, tuple[str, str, str, _Check, str]] = {
+    "sm_sa_smallest_machine": (
+        "SM-SA",
+        "The smallest SM-SA machine that completes the CADC is 60 kW: poor acceleration, least "
+        "energy",
+        "SM-SA front design with the smallest machine, unladen",
+        _sm_sa_smallest_machine,
+        f"about 60 kW = within {ABOUT_SHARE:.0%}; and that design is the SM-SA front's leanest "
+        "and slowest",
+    ),
+    "sm_sa_cheapest_for_efficiency_but_slowest": (
+        "Multi-objective optimisation",
+        "SM-SA is the cheapest for a given efficiency, but the worst performing",
+        "least cost for a given CADC energy; quickest 0-100 km/h per topology, unladen",
+        _sm_sa_cheap_but_slow,
+        "cheapest = least mean cost for a given energy (as sm_sa_best_energy_vs_cost); worst "
+        "performing = the slowest quickest design",
+    ),
+    "dm_da_dear_for_energy": (
+        "DM-DA",
+        "DM-DA is relatively expensive for any given energy consumption",
+        "least cost for a given CADC energy, unladen",
+        _dm_da_dear_for_energy,
+        "relatively expensive = dearer than both SM-SA and IWM-SA (as sm_sa_best_energy_vs_cost)",
+    ),
+    "table7_sm_sa_slightly_larger_motor": (
+        "Multi-objective optimisation (Table 7)",
+        "The cheapest SM-SA at 16.45 kWh/100 km has a slightly larger motor (84 kW) and a "
+        "slightly smaller battery than the case study",
+        "SM-SA Table 7 optimum against the case study",
+        _table7_sm_sa_like_case_study,
+        f"slightly larger = 0 to {SLIGHTLY:.0%} above 80 kW; smaller battery = less nominal kWh",
+    ),
     "accel_benchmark_reachable": (
         "Multi-objective optimisation (Fig. 13)",
         "For each topology it is possible to match or improve the 9.9 s 0-100 km/h benchmark",
@@ -455,12 +538,13 @@ CLAIMS: dict[str, tuple[str, str, str, _Check, str]] = {
     "sm_sa_best_energy_vs_cost": (
         "Multi-objective optimisation (Fig. 14); Conclusions",
         "SM-SA gives the best energy/cost trade-off curve, IWM-SA the second best",
-        "least cost at equal CADC energy along each unladen front (the lower edge of Fig. 14)",
+        "least cost for a given CADC energy along each unladen front (Fig. 14)",
         _sm_sa_best_at_equal_energy,
-        "best = least mean cost over 20 energy levels every front covers, counting designs "
-        f"within {ENERGY_BAND} kWh/100 km below each level; runner-up must be IWM-SA. Not the "
-        "2-D hypervolume: within a topology energy and cost do not conflict in our model (its "
-        "leanest design is also its cheapest), so its 2-D front is one design",
+        "best = least mean of the least cost of designs using at most each of 20 energy levels "
+        "over the range every front covers; runner-up must be IWM-SA. Not the 2-D hypervolume: "
+        "within a topology energy and cost do not conflict in our model (its leanest design is "
+        "also its cheapest), so its 2-D front is one design and the hypervolume compares "
+        "corner points",
     ),
     "sm_sa_cheapest_at_energy_benchmark": (
         "Multi-objective optimisation (Table 7)",
@@ -574,10 +658,10 @@ CLAIMS: dict[str, tuple[str, str, str, _Check, str]] = {
     "payload_sm_sa_still_energy_vs_cost": (
         "Robustness of solutions (Fig. 17)",
         "With full payload SM-SA is still significant for efficiency vs cost",
-        "least cost at equal CADC energy along each full-payload front (Fig. 17)",
+        "least cost for a given CADC energy along each full-payload front (Fig. 17)",
         _still_significant,
-        f"significant = SM-SA's mean cost at equal energy within {SIGNIFICANT_PCT:g} % of the "
-        "cheapest topology's (or the cheapest); levels as for sm_sa_best_energy_vs_cost",
+        f"significant = SM-SA's mean least cost within {SIGNIFICANT_PCT:g} % of the cheapest "
+        "topology's (or the cheapest); levels as for sm_sa_best_energy_vs_cost",
     ),
     "payload_iwm_sa_like_sm_sa_accel_vs_cost": (
         "Robustness of solutions",
@@ -605,6 +689,13 @@ def conclusions(
             ours, holds = check(data)
         except KeyError as exc:
             ours, holds, note = "-", False, f"cannot be checked: {exc.args[0]}; {note}"
+        source = (
+            "table7"
+            if "table7" in key or "Table 7" in section
+            else "table6"
+            if "Table 6" in section or key.startswith(("power_at", "iwm_da_best_energy_at"))
+            else "fronts"
+        )
         rows.append(
             {
                 "id": key,
@@ -614,6 +705,7 @@ def conclusions(
                 "ours": ours,
                 "holds": bool(holds),
                 "note": note,
+                "why_not": "" if holds else WHY_BY_ID.get(key, WHY[source]),
             }
         )
     return pd.DataFrame(rows)
