@@ -7,3 +7,19 @@ import evpowertrain as evpt
 def leaf():
     """The packaged LEAF baseline vehicle."""
     return evpt.load_vehicle()
+
+
+@pytest.fixture(scope="session")
+def study():
+    """The packaged study of the paper (test_study.py has its own `study`)."""
+    from evpowertrain.study import load_study
+
+    return load_study("paper")
+
+
+@pytest.fixture(scope="session")
+def problem(study):
+    """The paper study's IWM-SA problem, unladen: two variables, fast to evaluate."""
+    from evpowertrain.study_run import problem_for
+
+    return problem_for(study, study.cases[0], "IWM-SA")

@@ -19,16 +19,6 @@ from evpowertrain.study import load_study
 from evpowertrain.study_run import fingerprint, no_feasible_message, problem_for
 
 
-@pytest.fixture(scope="module")
-def study():
-    return load_study("paper")
-
-
-@pytest.fixture(scope="module")
-def problem(study):
-    return problem_for(study, study.cases[0], "IWM-SA")
-
-
 def test_same_seed_same_front(problem):
     a = optimise(problem, 16, 4, seed=3)
     b = optimise(problem, 16, 4, seed=3)

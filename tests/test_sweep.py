@@ -10,19 +10,8 @@ from evpowertrain.design_space import design_space
 from evpowertrain.errors import EvptError
 from evpowertrain.optimise import optimise
 from evpowertrain.problem import Bound
-from evpowertrain.study import load_study
 from evpowertrain.study_run import hv_scale, problem_for
 from evpowertrain.sweep import MAX_GRID, compare, grid_axes, grid_batches, grid_size, sweep
-
-
-@pytest.fixture(scope="module")
-def study():
-    return load_study("paper")
-
-
-@pytest.fixture(scope="module")
-def problem(study):
-    return problem_for(study, study.cases[0], "IWM-SA")
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,6 @@ study is packaged as `paper.toml` (`load_study("paper")`).
 
 from __future__ import annotations
 
-import tomllib
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
@@ -21,7 +20,7 @@ from evpowertrain.design_space import BATTERY_KINDS, DesignSpace, design_space
 from evpowertrain.errors import EvptError, invalid
 from evpowertrain.objectives import METRICS, Metric, metric
 from evpowertrain.topology import topology
-from evpowertrain.vehicle import Vehicle, load_vehicle, validation_error
+from evpowertrain.vehicle import Vehicle, load_vehicle, read_toml, validation_error
 
 PACKAGED_STUDIES = {"paper": "paper.toml"}
 
@@ -297,12 +296,7 @@ def packaged_study_text(name: str = "paper") -> str:
 
 
 def _read(path: Path, label: str) -> Study:
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise EvptError(f"study file {label}: malformed TOML: {exc}") from None
-    data.setdefault("base_dir", str(path.parent.resolve()))
-    return study_from_dict(data, label)
+    return study_from_dict(read_toml(path, "study", label), label)
 
 
 def study_from_dict(data: dict, label: str = "study") -> Study:

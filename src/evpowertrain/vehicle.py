@@ -216,13 +216,18 @@ def load_vehicle(path: str | Path | None = None) -> Vehicle:
     return _read(path, path.name)
 
 
-def _read(path: Path, label: str) -> Vehicle:
+def read_toml(path: Path, kind: str, label: str) -> dict[str, Any]:
+    """A TOML file as a dict with `base_dir` (its folder) set; one-line error if malformed."""
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise EvptError(f"vehicle file {label}: malformed TOML: {exc}") from None
+        raise EvptError(f"{kind} file {label}: malformed TOML: {exc}") from None
     data.setdefault("base_dir", str(path.parent.resolve()))
-    return vehicle_from_dict(data, label)
+    return data
+
+
+def _read(path: Path, label: str) -> Vehicle:
+    return vehicle_from_dict(read_toml(path, "vehicle", label), label)
 
 
 def vehicle_from_dict(data: dict[str, Any], label: str = "vehicle") -> Vehicle:
