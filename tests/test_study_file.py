@@ -168,3 +168,12 @@ def test_cli_runs_a_study_no_design_can_meet(tmp_path):
     assert run.returncode == 0, run.stderr
     assert "no feasible design; the closest" in run.stdout
     assert "range>=900 by" in run.stdout
+
+
+def test_range_columns_of_user_cycles_match_evaluate():
+    from evpowertrain.objectives import cycle_key, metric
+
+    assert cycle_key("CADC 130") == "cadc_130"
+    assert cycle_key("data/my trace.csv") == "my_trace"  # load_cycle names a CSV by its stem
+    assert metric("range").column("nedc") == "range_nedc_km"
+    assert metric("range_nedc_km").name == "range"

@@ -11,6 +11,7 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -54,20 +55,23 @@ METRICS: dict[str, Metric] = {
 
 
 def metric(name: str) -> Metric:
-    """A metric by its short name or its column name (case-insensitive)."""
+    """A metric by its short name or its column name (case-insensitive; range_<cycle>_km)."""
     key = name.strip().lower()
     for m in METRICS.values():
         if (
             key == m.name
             or key == _COLUMNS.get(m.name)
-            or (m.name == "range" and key == "range_km")
+            or (m.name == "range" and re.fullmatch(r"range(_\w+)?_km", key) is not None)
         ):
             return m
     raise unknown_name("metric", name, METRICS)
 
 
 def cycle_key(name: str) -> str:
-    """A cycle name as it appears in column names: 'CADC 130' -> 'cadc_130'."""
+    """A cycle name as it appears in column names: 'CADC 130' -> 'cadc_130'; a CSV path is
+    named by its file stem, as `load_cycle` names it: 'data/my trace.csv' -> 'my_trace'."""
+    if name.lower().endswith(".csv"):
+        name = Path(name).stem
     return re.sub(r"\W+", "_", name.lower()).strip("_")
 
 
