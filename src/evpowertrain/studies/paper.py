@@ -213,6 +213,7 @@ def _iwm_da_best_energy(d: _Data):
 
 
 def _iwm_da_vs_case_study(d: _Data):
+    d.case_study("table6")  # KeyError (cannot be checked) without a feasible case study
     pct = d.optima("table6").loc["IWM-DA", "vs_case_study_pct"]
     return f"IWM-DA {_pct(pct)}", bool(pct < -3.0)
 
@@ -252,6 +253,7 @@ def _table7_cheapest(d: _Data):
 
 def _table7_vs_case_study(topo: str, paper_pct: float, most_expensive: bool = False):
     def check(d: _Data):
+        d.case_study("table7")  # KeyError (cannot be checked) without a feasible case study
         t = d.optima("table7")
         pct = t.loc[topo, "vs_case_study_pct"]
         ok = _about(pct, paper_pct)
@@ -286,6 +288,8 @@ def _dm_da_cheaper_than_iwm_da(d: _Data, levels: int = 25):
         raise KeyError("no DM-DA or IWM-DA front")
     lo = max(dm["accel_0_100_s"].min(), iw["accel_0_100_s"].min())
     hi = min(dm["accel_0_100_s"].max(), iw["accel_0_100_s"].max())
+    if not hi >= lo:
+        raise KeyError("the DM-DA and IWM-DA fronts share no 0-100 km/h range")
     grid = np.linspace(lo, hi, levels)
     saving = cheapest_by_accel(iw, grid) - cheapest_by_accel(dm, grid)
     share = float((saving > 0).mean())
@@ -377,6 +381,9 @@ def _all_round(d: _Data):
 def _payload_changes(d: _Data):
     g = d.guidelines
     best = g.pivot_table(index="objectives", columns="case", values="best", aggfunc="first")
+    for case in (PAPER_CASE, FULL_PAYLOAD_CASE):
+        if case not in best or (best[case].fillna("") == "").any():
+            raise KeyError(f"guidelines: no best topology for {case}")
     changed = best.index[best[PAPER_CASE] != best[FULL_PAYLOAD_CASE]]
     return (
         "best changes for: " + (", ".join(changed) or "none"),
