@@ -28,7 +28,6 @@ from evpowertrain.optimise import Progress, Result, check_checkpoint, optimise
 from evpowertrain.problem import Bound, SizingProblem
 from evpowertrain.study import Case, Study
 from evpowertrain.sweep import SweepResult, compare, sweep
-from evpowertrain.topology import topology
 
 # Design columns of fronts.csv (NaN where a topology has no such variable).
 DESIGN_COLUMNS = ("front_kw", "front_ratio", "rear_kw", "rear_ratio", "battery_kwh")
@@ -344,7 +343,3 @@ def report_from(out: Path) -> list[Path]:
     notes_path = out / "no_feasible.json"
     notes = json.loads(notes_path.read_text()) if notes_path.is_file() else None
     return write_report(out, study, fronts, history, sweep_check=check, no_feasible=notes)
-
-
-def topology_names(study: Study) -> list[str]:
-    return [topology(t).name for t in study.topologies]
