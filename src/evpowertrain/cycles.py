@@ -8,6 +8,7 @@ trace is conserved exactly (see `Cycle.steps`).
 from __future__ import annotations
 
 import csv
+import re
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -89,6 +90,14 @@ CSV_COLUMNS = ("time_s", "speed_kmh", "speed_mps", "grade_percent")
 def cycle_names() -> list[str]:
     """Names of the packaged cycles."""
     return list(PACKAGED_CYCLES)
+
+
+def cycle_key(name: str) -> str:
+    """A cycle name as it appears in column names: 'CADC 130' -> 'cadc_130'; a CSV path is
+    named by its file stem, as `load_cycle` names it: 'data/my trace.csv' -> 'my_trace'."""
+    if name.lower().endswith(".csv"):
+        name = Path(name).stem
+    return re.sub(r"\W+", "_", name.lower()).strip("_")
 
 
 def load_cycle(name_or_path: str | Path) -> Cycle:

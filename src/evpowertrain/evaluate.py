@@ -7,7 +7,6 @@
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -16,7 +15,7 @@ import pandas as pd
 
 from evpowertrain import engine, sizing
 from evpowertrain.battery import pack_resistance_ohm, uniform_ocv_table, usable_energy_j
-from evpowertrain.cycles import KMH_PER_MPS, Cycle, load_cycle
+from evpowertrain.cycles import KMH_PER_MPS, Cycle, cycle_key, load_cycle
 from evpowertrain.design import Design, DesignBatch
 from evpowertrain.errors import invalid
 from evpowertrain.motor_map import RPM_PER_RAD_S, efficiency_from_loss
@@ -129,6 +128,22 @@ def evaluate(
     return metrics_table(vehicle, batch, inputs, main, ranged, accel_s, accel_status, reached)
 
 
+def energy_kwh_per_100km(run: engine.CycleRun, column: str = "cells_j") -> np.ndarray:
+    """Energy per 100 km over the run's cycle (kWh, from the cells or, with `column` =
+    "terminal_j", at the terminals); NaN where the design cannot follow the cycle."""
+    per_km = run.column(column) / J_PER_KWH / run.cycle.distance_km
+    return np.where(run.status == engine.OK, 100.0 * per_km, np.nan)
+
+
+def range_km(usable_kwh: np.ndarray, run: engine.CycleRun) -> np.ndarray:
+    """Usable energy over the run's energy per km (km); NaN where the design cannot follow the
+    cycle. A cycle that returns energy (downhill) has no limit: the range is infinite."""
+    per_km = run.column("cells_j") / J_PER_KWH / run.cycle.distance_km
+    with np.errstate(divide="ignore", invalid="ignore"):
+        distance = np.where(per_km > 0.0, usable_kwh / per_km, np.inf)
+    return np.where(run.status == engine.OK, distance, np.nan)
+
+
 def metrics_table(vehicle, batch, inputs, main, ranged, accel_s, accel_status, reached):
     """Assemble the tidy result table from engine runs (see `evaluate`)."""
     table = batch.table()
@@ -140,19 +155,12 @@ def metrics_table(vehicle, batch, inputs, main, ranged, accel_s, accel_status, r
     table["battery_kwh"] = sizing.pack_energy_kwh(cells, vehicle.battery)
     usable = usable_energy_kwh(vehicle, batch)
     table["usable_kwh"] = usable
-    per_km = main.column("cells_j") / J_PER_KWH / main.cycle.distance_km
     ok = main.status == engine.OK
     table["cycle"] = main.cycle.name
-    table["energy_kwh_per_100km"] = np.where(ok, 100.0 * per_km, np.nan)
-    terminal = main.column("terminal_j") / J_PER_KWH / main.cycle.distance_km
-    table["energy_terminal_kwh_per_100km"] = np.where(ok, 100.0 * terminal, np.nan)
-    range_per_km = ranged.column("cells_j") / J_PER_KWH / ranged.cycle.distance_km
+    table["energy_kwh_per_100km"] = energy_kwh_per_100km(main)
+    table["energy_terminal_kwh_per_100km"] = energy_kwh_per_100km(main, "terminal_j")
     range_ok = ranged.status == engine.OK
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # A range cycle that returns energy (downhill) has no limit: the range is infinite.
-        distance = np.where(range_per_km > 0.0, usable / range_per_km, np.inf)
-        key = re.sub(r"\W+", "_", ranged.cycle.name.lower()).strip("_")  # a column name
-        table[f"range_{key}_km"] = np.where(range_ok, distance, np.nan)
+    table[f"range_{cycle_key(ranged.cycle.name)}_km"] = range_km(usable, ranged)
     table["accel_0_100_s"] = accel_s
     table["feasible"] = ok & range_ok & (accel_status == engine.OK)
     table["violation"] = np.maximum(main.column("violation"), ranged.column("violation"))

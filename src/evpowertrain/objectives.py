@@ -11,15 +11,19 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from evpowertrain import engine, sizing
-from evpowertrain.cycles import KMH_PER_MPS, Cycle
+from evpowertrain.cycles import KMH_PER_MPS, Cycle, cycle_key
 from evpowertrain.design import DesignBatch
 from evpowertrain.errors import unknown_name
-from evpowertrain.evaluate import J_PER_KWH, engine_inputs, usable_energy_kwh
+from evpowertrain.evaluate import (
+    energy_kwh_per_100km,
+    engine_inputs,
+    range_km,
+    usable_energy_kwh,
+)
 from evpowertrain.vehicle import Vehicle
 
 
@@ -67,14 +71,6 @@ def metric(name: str) -> Metric:
     raise unknown_name("metric", name, METRICS)
 
 
-def cycle_key(name: str) -> str:
-    """A cycle name as it appears in column names: 'CADC 130' -> 'cadc_130'; a CSV path is
-    named by its file stem, as `load_cycle` names it: 'data/my trace.csv' -> 'my_trace'."""
-    if name.lower().endswith(".csv"):
-        name = Path(name).stem
-    return re.sub(r"\W+", "_", name.lower()).strip("_")
-
-
 def metrics(
     vehicle: Vehicle,
     batch: DesignBatch,
@@ -101,18 +97,12 @@ def metrics(
         violation = np.maximum(
             violation, np.where(failed, np.maximum(run.column("violation"), 1e-6), 0.0)
         )
-    per_km = main.column("cells_j") / J_PER_KWH / main.cycle.distance_km
-    range_per_km = ranged.column("cells_j") / J_PER_KWH / ranged.cycle.distance_km
-    with np.errstate(divide="ignore", invalid="ignore"):
-        distance = np.where(
-            range_per_km > 0.0, usable_energy_kwh(vehicle, batch) / range_per_km, np.inf
-        )
     target = vehicle.simulation.accel_target_kmh / KMH_PER_MPS
     return {
-        "energy": np.where(main.status == engine.OK, 100.0 * per_km, np.nan),
+        "energy": energy_kwh_per_100km(main),
         "accel": accel_s,
         "cost": sizing.powertrain_cost_usd(batch, vehicle),
-        "range": np.where(ranged.status == engine.OK, distance, np.nan),
+        "range": range_km(usable_energy_kwh(vehicle, batch), ranged),
         "mass": sizing.vehicle_mass_kg(batch, vehicle),
         "follow_violation": violation,
         "accel_shortfall": np.where(
