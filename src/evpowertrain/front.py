@@ -24,6 +24,32 @@ def non_dominated(f: np.ndarray) -> np.ndarray:
     return np.sort(np.asarray(idx, dtype=np.int64))
 
 
+def merge(
+    front_x: np.ndarray, front_f: np.ndarray, x: np.ndarray, f: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The non-dominated set of a front (designs `front_x`, minimised objectives `front_f`) and
+    new designs `x`, `f`: a design given twice counts once; rows sorted by design."""
+    xs, first = np.unique(np.vstack([front_x, x]), axis=0, return_index=True)
+    fs = np.vstack([front_f, f])[first]
+    keep = non_dominated(fs)
+    return xs[keep], fs[keep]
+
+
+def closest(
+    best_x: np.ndarray | None, best_g: np.ndarray | None, x: np.ndarray, g: np.ndarray
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Of a design so far closest to feasibility (`best_x`, its constraint values `best_g`, or
+    None) and rows `x`, `g`, the one with the least summed positive violation (a NaN counts as
+    infinite); on a tie the earlier one."""
+    cv = np.maximum(g, 0.0).sum(axis=1)
+    cv = np.where(np.isnan(cv), np.inf, cv)
+    i = int(np.argmin(cv))
+    previous = np.inf if best_g is None else np.maximum(best_g, 0.0).sum()
+    if best_x is None or cv[i] < previous:
+        return x[i].copy(), g[i].copy()
+    return best_x, best_g
+
+
 def normalisation(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(ideal, nadir) of rows `f`; a dimension with no spread gets a unit span."""
     ideal, nadir = f.min(axis=0), f.max(axis=0)

@@ -22,7 +22,7 @@ from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.termination import get_termination
 
 from evpowertrain.errors import EvptError
-from evpowertrain.front import hypervolume, non_dominated, normalisation
+from evpowertrain.front import closest, hypervolume, merge, normalisation
 from evpowertrain.problem import SizingProblem, WholeCells
 
 CHECKPOINT_FORMAT = "evpowertrain.checkpoint/1"
@@ -143,21 +143,12 @@ def _absorb(state: RunState, pop) -> None:
     """Merge a generation's feasible designs into the front; track the closest infeasible."""
     x, f, g = pop.get("X"), pop.get("F"), pop.get("G")
     feasible = _feasible(g)
-    cv = np.maximum(g, 0.0).sum(axis=1)
     if not feasible.any():
-        best = int(np.argmin(cv))
-        previous = np.inf if state.closest_g is None else np.maximum(state.closest_g, 0.0).sum()
-        if cv[best] < previous:
-            state.closest_x, state.closest_g = x[best].copy(), g[best].copy()
+        state.closest_x, state.closest_g = closest(state.closest_x, state.closest_g, x, g)
         return
     if state.ideal is None:
         state.ideal, state.nadir = normalisation(f[feasible])
-    xs = np.vstack([state.front_x, x[feasible]])
-    fs = np.vstack([state.front_f, f[feasible]])
-    xs, first = np.unique(xs, axis=0, return_index=True)  # a design evaluated twice counts once
-    fs = fs[first]
-    keep = non_dominated(fs)
-    state.front_x, state.front_f = xs[keep], fs[keep]
+    state.front_x, state.front_f = merge(state.front_x, state.front_f, x[feasible], f[feasible])
 
 
 def _feasible(g: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ import numpy as np
 
 from evpowertrain.design_space import DesignSpace
 from evpowertrain.errors import EvptError, invalid
-from evpowertrain.front import hypervolume, non_dominated, normalisation
+from evpowertrain.front import closest, hypervolume, merge, normalisation
 from evpowertrain.problem import SizingProblem
 
 MAX_GRID = 50_000_000  # designs; at ~0.6 ms each, about eight hours on one core
@@ -140,7 +140,6 @@ def sweep(
     front_f = np.zeros((0, problem.n_obj))
     evaluated = feasible = 0
     closest_x = closest_g = None
-    closest_cv = np.inf
     for x in grid_batches(axes, batch_size):
         m = problem.metrics(x)
         f, g = problem.objective_values(m), problem.constraint_values(m)
@@ -148,23 +147,14 @@ def sweep(
         evaluated += len(x)
         feasible += int(ok.sum())
         if ok.any():
-            xs, fs = np.vstack([front_x, x[ok]]), np.vstack([front_f, f[ok]])
-            keep = non_dominated(fs)
-            front_x, front_f = xs[keep], fs[keep]
+            front_x, front_f = merge(front_x, front_f, x[ok], f[ok])
         elif feasible == 0:
-            cv = np.maximum(g, 0.0).sum(axis=1)
-            cv = np.where(np.isnan(cv), np.inf, cv)
-            best = int(np.argmin(cv))
-            if closest_x is None or cv[best] < closest_cv:
-                closest_x, closest_g, closest_cv = x[best].copy(), g[best].copy(), cv[best]
+            closest_x, closest_g = closest(closest_x, closest_g, x, g)
         if on_batch:
             on_batch(evaluated, total)
-    order = np.lexsort(front_x.T[::-1])  # by the first variable, then the second, ...
     if feasible:
         closest_x = closest_g = None
-    return SweepResult(
-        front_x[order], front_f[order], tuple(axes), evaluated, feasible, closest_x, closest_g
-    )
+    return SweepResult(front_x, front_f, tuple(axes), evaluated, feasible, closest_x, closest_g)
 
 
 def compare(
