@@ -229,7 +229,10 @@ def sweep_command(
     study_file: Annotated[Path, typer.Argument(help="study TOML, or 'paper'")],
     topology: Annotated[str, typer.Option(help="topology of the study to sweep")],
     points: Annotated[
-        int | None, typer.Option(help="points per variable (default: the study's [sweep])")
+        int | None,
+        typer.Option(
+            help="points per variable without a resolution (default: the study's [sweep])"
+        ),
     ] = None,
     resolution: Annotated[
         list[str] | None,
