@@ -4,7 +4,7 @@
 
 Design evaluations per second: for each preset topology, a batch of `--designs` designs
 (machine power, gear ratio and battery drawn around the case study, fixed seed) is handed to
-`evpowertrain.evaluate` with the packaged LEAF vehicle; one evaluation is CADC + NEDC + the
+`evpowertrain.evaluation` with the packaged LEAF vehicle; one evaluation is CADC + NEDC + the
 0-100 km/h run + mass, cost and the result table, exactly what an optimiser gets. Batches
 repeat until `--seconds` have passed; the first (compiling) call is not timed.
 
@@ -33,8 +33,8 @@ import numpy as np
 
 import evpowertrain as evpt
 from evpowertrain import engine
-from evpowertrain.design import DesignBatch
-from evpowertrain.evaluate import engine_inputs
+from evpowertrain.evaluation import engine_inputs
+from evpowertrain.model.design import DesignBatch
 
 sys.path.insert(0, str(Path(__file__).parent))
 

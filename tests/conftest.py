@@ -12,7 +12,7 @@ def leaf():
 @pytest.fixture(scope="session")
 def study():
     """The packaged study of the paper (test_study.py has its own `study`)."""
-    from evpowertrain.study import load_study
+    from evpowertrain.optimisation.study import load_study
 
     return load_study("paper")
 
@@ -20,6 +20,6 @@ def study():
 @pytest.fixture(scope="session")
 def problem(study):
     """The paper study's IWM-SA problem, unladen: two variables, fast to evaluate."""
-    from evpowertrain.study_run import problem_for
+    from evpowertrain.optimisation.run import problem_for
 
     return problem_for(study, study.cases[0], "IWM-SA")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from evpowertrain import DesignBatch, engine
-from evpowertrain.evaluate import engine_inputs
+from evpowertrain.evaluation import engine_inputs
 
 FLAT = np.ones(1025)
 # Constant power above 50 rad/s on 4001 samples over 0-400 rad/s: min(1, 50 / w). Every

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from evpowertrain.battery import (
+from evpowertrain.model.battery import (
     pack_capacity_kwh,
     pack_ocv_uniform_v,
     pack_ocv_v,

@@ -8,9 +8,9 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from evpowertrain import report
+from evpowertrain.optimisation.study import load_study
+from evpowertrain.reporting import report
 from evpowertrain.studies import paper
-from evpowertrain.study import load_study
 
 NAN = float("nan")
 COLUMNS = (

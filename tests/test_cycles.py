@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from evpowertrain import EvptError, cycle_names, load_cycle, make_cycle
-from evpowertrain.cycles import read_cycle_csv
+from evpowertrain.model.cycles import read_cycle_csv
 
 # Distances from data/cycles/PROVENANCE.md (sum of 1 Hz samples).
 PROVENANCE_KM = {

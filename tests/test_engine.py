@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 
 import evpowertrain as evpt
 from evpowertrain import engine
-from evpowertrain.evaluate import engine_inputs
-from evpowertrain.motor_map import envelope_torque_nm
+from evpowertrain.evaluation import engine_inputs
+from evpowertrain.model.motor_map import envelope_torque_nm
 
 TOPOLOGIES = [
     "SM-SA",

@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from evpowertrain.gearbox import (
+from evpowertrain.model.gearbox import (
     machine_speed_rad_s,
     machine_torque_nm,
     wheel_torque_from_machine_nm,

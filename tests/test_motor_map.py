@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from evpowertrain import EvptError, load_motor_map
-from evpowertrain.motor_map import (
+from evpowertrain.model.motor_map import (
     MAP_FORMAT,
     efficiency_from_loss,
     electric_power_w,

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 from evpowertrain.errors import EvptError
-from evpowertrain.front import hypervolume, non_dominated, normalisation
-from evpowertrain.optimise import optimise
-from evpowertrain.problem import Bound
-from evpowertrain.study import load_study
-from evpowertrain.study_run import fingerprint, no_feasible_message, problem_for
+from evpowertrain.optimisation.nsga2 import optimise
+from evpowertrain.optimisation.pareto import hypervolume, non_dominated, normalisation
+from evpowertrain.optimisation.problem import Bound
+from evpowertrain.optimisation.run import fingerprint, no_feasible_message, problem_for
+from evpowertrain.optimisation.study import load_study
 
 
 def test_same_seed_same_front(problem):
@@ -152,7 +152,7 @@ def test_sigkill_then_resume_matches_an_uninterrupted_run(tmp_path):
 def test_fingerprint_follows_the_vehicle_contents_not_its_path(tmp_path):
     from importlib import resources
 
-    from evpowertrain.vehicle import BASELINE
+    from evpowertrain.model.vehicle import BASELINE
 
     text = (resources.files("evpowertrain") / "data" / BASELINE).read_text()
     (tmp_path / "car.toml").write_text(text.replace('map_file = "', 'map_file = "'))
@@ -169,7 +169,7 @@ def test_fingerprint_follows_the_vehicle_contents_not_its_path(tmp_path):
 
 
 def test_checkpoint_names_are_safe_for_any_topology(tmp_path, study):
-    from evpowertrain.study_run import checkpoint_path
+    from evpowertrain.optimisation.run import checkpoint_path
 
     path = checkpoint_path(tmp_path, study.cases[0], "central/in-wheel")
     assert path.parent == tmp_path / "checkpoints"

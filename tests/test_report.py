@@ -5,10 +5,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from evpowertrain import report
-from evpowertrain.front_plots import benchmarks, front_2d, pairs
+from evpowertrain.optimisation.study import Constraint, Optimum, load_study
+from evpowertrain.reporting import report
+from evpowertrain.reporting.front_figures import benchmarks, front_2d, pairs
 from evpowertrain.studies import paper
-from evpowertrain.study import Constraint, Optimum, load_study
 
 TABLE6 = Optimum(
     name="table6", minimise="energy", constraints=[Constraint(metric="accel", max=9.9)]
@@ -298,7 +298,7 @@ def test_a_user_study_gets_no_paper_columns(tmp_path, paper_study):
 
 
 def test_report_from_a_tiny_real_run(tmp_path, paper_study):
-    from evpowertrain.study_run import run_study
+    from evpowertrain.workflow import run_study
 
     study = paper_study.with_changes(
         algorithm={"population": 12, "generations": 3}, topologies=["SM-SA", "IWM-SA"],

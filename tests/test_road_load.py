@@ -4,7 +4,12 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from evpowertrain.road_load import road_load_n, tractive_force_n, wheel_speed_rad_s, wheel_torque_nm
+from evpowertrain.model.road_load import (
+    road_load_n,
+    tractive_force_n,
+    wheel_speed_rad_s,
+    wheel_torque_nm,
+)
 
 G = 9.81
 RHO = 1.2

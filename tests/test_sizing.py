@@ -12,7 +12,8 @@ Hand sums used below (Table 1: 0.532 P + 21.6 kg; Table 2; 0.975 kg per cell):
 import numpy as np
 import pytest
 
-from evpowertrain import DesignBatch, sizing
+from evpowertrain import DesignBatch
+from evpowertrain.model import sizing
 
 RATIO = 7.9377
 TABLE4 = {  # topology: (per-machine kW front, rear), axle masses (kg), difference (kg)

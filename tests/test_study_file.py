@@ -6,10 +6,10 @@ import sys
 import numpy as np
 import pytest
 
-from evpowertrain.design_space import design_space
 from evpowertrain.errors import EvptError
-from evpowertrain.study import load_study, packaged_study_text
-from evpowertrain.vehicle import load_vehicle
+from evpowertrain.model.vehicle import load_vehicle
+from evpowertrain.optimisation.design_space import design_space
+from evpowertrain.optimisation.study import load_study, packaged_study_text
 
 HEAD = 'name = "t"\ntopologies = ["SM-SA"]\nobjectives = ["energy", "accel"]\n'
 
@@ -171,7 +171,7 @@ def test_cli_runs_a_study_no_design_can_meet(tmp_path):
 
 
 def test_range_columns_of_user_cycles_match_evaluate():
-    from evpowertrain.objectives import cycle_key, metric
+    from evpowertrain.optimisation.objectives import cycle_key, metric
 
     assert cycle_key("CADC 130") == "cadc_130"
     assert cycle_key("data/my trace.csv") == "my_trace"  # load_cycle names a CSV by its stem

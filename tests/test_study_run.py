@@ -8,8 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from evpowertrain.study import load_study
-from evpowertrain.study_run import front_table, objective_matrix, report_from
+from evpowertrain.optimisation.run import front_table, objective_matrix
+from evpowertrain.optimisation.study import load_study
+from evpowertrain.workflow import report_from
 
 SMALL = """
 name = "small"

@@ -6,12 +6,19 @@ import itertools
 import numpy as np
 import pytest
 
-from evpowertrain.design_space import design_space
 from evpowertrain.errors import EvptError
-from evpowertrain.optimise import optimise
-from evpowertrain.problem import Bound
-from evpowertrain.study_run import hv_scale, problem_for
-from evpowertrain.sweep import MAX_GRID, compare, grid_axes, grid_batches, grid_size, sweep
+from evpowertrain.optimisation.design_space import design_space
+from evpowertrain.optimisation.nsga2 import optimise
+from evpowertrain.optimisation.problem import Bound
+from evpowertrain.optimisation.run import hv_scale, problem_for
+from evpowertrain.optimisation.sweep import (
+    MAX_GRID,
+    compare,
+    grid_axes,
+    grid_batches,
+    grid_size,
+    sweep,
+)
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from evpowertrain.torque_split import (
+from evpowertrain.model.torque_split import (
     axle_capacity_nm,
     axle_traction_power_w,
     best_front_share,

@@ -7,15 +7,17 @@ drive cycles, fast.
     row = evpt.evaluate(vehicle, design)               # tidy table: energy, range, 0-100, cost
 """
 
-from evpowertrain.cycles import Cycle, cycle_names, load_cycle, make_cycle
-from evpowertrain.design import AxleSize, Design, DesignBatch, default_design
+from evpowertrain._version import __version__
 from evpowertrain.errors import EvptError
-from evpowertrain.evaluate import evaluate, simulate
-from evpowertrain.motor_map import MotorMap, load_motor_map
-from evpowertrain.topology import PRESETS, AxleDrive, Topology, topology
-from evpowertrain.vehicle import Vehicle, load_vehicle
+from evpowertrain.evaluation import evaluate, simulate
+from evpowertrain.model.cycles import Cycle, cycle_names, load_cycle, make_cycle
+from evpowertrain.model.design import AxleSize, Design, DesignBatch, default_design
+from evpowertrain.model.motor_map import MotorMap, load_motor_map
+from evpowertrain.model.topology import PRESETS, AxleDrive, Topology, topology
+from evpowertrain.model.vehicle import Vehicle, load_vehicle
 
 __all__ = [
+    "__version__",
     "PRESETS",
     "AxleDrive",
     "AxleSize",
@@ -36,4 +38,3 @@ __all__ = [
     "simulate",
     "topology",
 ]
-__version__ = "0.1.0"

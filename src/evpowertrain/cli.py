@@ -12,11 +12,12 @@ from rich.console import Console
 from rich.markdown import Markdown
 from rich.table import Table
 
-from evpowertrain.cycles import PACKAGED_CYCLES, load_cycle
-from evpowertrain.design import default_design
+from evpowertrain import files as atomic
 from evpowertrain.errors import EvptError, invalid
-from evpowertrain.evaluate import finite_or_none, simulate
-from evpowertrain.vehicle import load_vehicle
+from evpowertrain.evaluation import finite_or_none, simulate
+from evpowertrain.model.cycles import PACKAGED_CYCLES, load_cycle
+from evpowertrain.model.design import default_design
+from evpowertrain.model.vehicle import load_vehicle
 
 app = typer.Typer(
     add_completion=False,
@@ -86,7 +87,7 @@ def simulate_command(
     )
     result = simulate(vehicle, design, cycle, range_cycle)
     if trace:
-        result.trace.to_csv(trace, index=False, float_format="%.6g")
+        atomic.write_csv(trace, result.trace, float_format="%.6g")
     summary = {k: finite_or_none(v) for k, v in result.summary.items()}
     summary["cycle_source"] = load_cycle(cycle).source
     if as_json:
@@ -143,7 +144,7 @@ def _study_progress():
 
 
 def _run_study(study, out: Path | None, resume: bool) -> None:
-    from evpowertrain.study_run import run_study
+    from evpowertrain.workflow import run_study
 
     with _study_progress() as progress:
         tasks: dict[tuple[str, str], int] = {}
@@ -192,7 +193,7 @@ def optimise(
     seed: Annotated[int | None, typer.Option(help="random seed")] = None,
 ) -> None:
     """Optimise every topology and case of a study: Pareto fronts, optima, figures, report."""
-    from evpowertrain.study import load_study
+    from evpowertrain.optimisation.study import load_study
 
     study = _with_algorithm(load_study(study_file), population, generations, seed)
     _run_study(study, out, resume)
@@ -219,7 +220,7 @@ def paper_command(
 ) -> None:
     """The paper's optimisation study: four topologies, unladen and with 395 kg payload,
     Tables 6-7, Figures 13-17 and the check of its conclusions (packaged paper.toml)."""
-    from evpowertrain.study import load_study
+    from evpowertrain.optimisation.study import load_study
 
     _run_study(load_study("paper"), out, resume)
 
@@ -247,10 +248,10 @@ def sweep_command(
     import pandas as pd
     from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
 
-    from evpowertrain.study import load_study
-    from evpowertrain.study_run import objective_matrix, problem_for, run_sweep
-    from evpowertrain.sweep import compare
-    from evpowertrain.topology import topology as find_topology
+    from evpowertrain.model.topology import topology as find_topology
+    from evpowertrain.optimisation.run import objective_matrix, problem_for, run_sweep
+    from evpowertrain.optimisation.study import load_study
+    from evpowertrain.optimisation.sweep import compare
 
     study = load_study(study_file)
     topo = find_topology(topology).name
@@ -270,7 +271,7 @@ def sweep_command(
     if out.exists() and not out.is_dir():
         raise invalid("--out", str(out), "a folder (this is a file)")
     out.mkdir(parents=True, exist_ok=True)
-    from evpowertrain.sweep import grid_axes, grid_size
+    from evpowertrain.optimisation.sweep import grid_axes, grid_size
 
     grid_size(grid_axes(study.space(topo), points or study.sweep.points_for(topo), steps or None))
     with Progress(
@@ -294,13 +295,13 @@ def sweep_command(
         if {"case", "topology"} <= set(old.columns):
             old = old[(old["case"] != chosen.name) | (old["topology"] != topo)]
             table = pd.concat([old, table], ignore_index=True) if len(old) else table
-    table.to_csv(path, index=False, float_format="%.10g")
+    atomic.write_csv(path, table, float_format="%.10g")
     console.print(
         f"{result.evaluated:,} designs, {result.feasible:,} feasible, "
         f"{len(result.x)} on the front: {path}"
     )
     if result.closest_x is not None:
-        from evpowertrain.study_run import no_feasible_message
+        from evpowertrain.optimisation.run import no_feasible_message
 
         problem = problem_for(study, chosen, topo)
         console.print(
@@ -313,7 +314,7 @@ def sweep_command(
         fronts = pd.read_csv(fronts_path)
         mine = fronts[(fronts["case"] == chosen.name) & (fronts["topology"] == topo)]
         if len(mine):
-            from evpowertrain.study_run import hv_scale
+            from evpowertrain.optimisation.run import hv_scale
 
             ideal, nadir = hv_scale(study)
             hv = compare(objective_matrix(study, mine), result.f, ideal, nadir)
@@ -328,7 +329,7 @@ def report_command(
     results: Annotated[Path, typer.Argument(help="output folder of evpt optimise / study paper")],
 ) -> None:
     """Write report.md, the optima tables and the figures again from a run's saved results."""
-    from evpowertrain.study_run import report_from
+    from evpowertrain.workflow import report_from
 
     for f in report_from(results):
         console.print(f"  {f}")

@@ -9,13 +9,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from evpowertrain import engine, sizing
-from evpowertrain.cycles import load_cycle
-from evpowertrain.design import DesignBatch, default_design
-from evpowertrain.evaluate import engine_inputs, evaluate, trace_table
-from evpowertrain.plots import operating_points_figure
-from evpowertrain.topology import PRESETS, AxleDrive, topology
-from evpowertrain.vehicle import Vehicle
+from evpowertrain import engine
+from evpowertrain import files as atomic
+from evpowertrain.evaluation import engine_inputs, evaluate, trace_table
+from evpowertrain.model import sizing
+from evpowertrain.model.cycles import load_cycle
+from evpowertrain.model.design import DesignBatch, default_design
+from evpowertrain.model.topology import PRESETS, AxleDrive, topology
+from evpowertrain.model.vehicle import Vehicle
+from evpowertrain.reporting.map_figures import operating_points_figure
 
 #: Paper, Table 4: machines and powertrain mass difference from the LEAF (kg).
 PAPER_TABLE4 = {
@@ -218,13 +220,13 @@ def run(vehicle: Vehicle, out_dir: Path, progress=None) -> FixedPowerResult:
     step("operating points and figure")
     points = operating_points(vehicle, batch, "cadc")
     files = [out_dir / "table4.csv", out_dir / "table5.csv", out_dir / "operating_points.csv"]
-    t4.to_csv(files[0], index=False)
-    t5.to_csv(files[1], index=False)
-    points.to_csv(files[2], index=False, float_format="%.6g")
+    atomic.write_csv(files[0], t4)
+    atomic.write_csv(files[1], t5)
+    atomic.write_csv(files[2], points, float_format="%.6g")
     files += operating_points_figure(vehicle, points, out_dir / "operating_points")
     baseline_range = float(t5.loc[t5["topology"] == "SM-SA", "range_nedc_km"].iloc[0])
     text = summary_markdown(vehicle, t4, t5, smallest, smallest_130, baseline_range)
-    (out_dir / "summary.md").write_text(text)
+    atomic.write_text(out_dir / "summary.md", text)
     files.append(out_dir / "summary.md")
     return FixedPowerResult(t4, t5, smallest, smallest_130, baseline_range, text, files)
 

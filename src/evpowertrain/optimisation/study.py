@@ -15,12 +15,12 @@ from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from evpowertrain.cycles import Cycle, load_cycle
-from evpowertrain.design_space import BATTERY_KINDS, DesignSpace, design_space
 from evpowertrain.errors import EvptError, invalid
-from evpowertrain.objectives import METRICS, Metric, metric
-from evpowertrain.topology import topology
-from evpowertrain.vehicle import Vehicle, load_vehicle, read_toml, validation_error
+from evpowertrain.model.cycles import Cycle, load_cycle
+from evpowertrain.model.topology import topology
+from evpowertrain.model.vehicle import Vehicle, load_vehicle, read_toml, validation_error
+from evpowertrain.optimisation.design_space import BATTERY_KINDS, DesignSpace, design_space
+from evpowertrain.optimisation.objectives import METRICS, Metric, metric
 
 PACKAGED_STUDIES = {"paper": "paper.toml"}
 

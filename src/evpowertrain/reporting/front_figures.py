@@ -18,9 +18,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from evpowertrain.front import non_dominated  # noqa: E402
-from evpowertrain.objectives import METRICS  # noqa: E402
-from evpowertrain.study import Optimum  # noqa: E402
+from evpowertrain.optimisation.objectives import METRICS  # noqa: E402
+from evpowertrain.optimisation.pareto import non_dominated  # noqa: E402
+from evpowertrain.optimisation.study import Optimum  # noqa: E402
 
 #: Marker and colour of the paper's four topologies; other topologies take the next free pair.
 TOPOLOGY_STYLE: dict[str, tuple[str, str]] = {

@@ -11,8 +11,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from evpowertrain.motor_map import RPM_PER_RAD_S, MotorMap  # noqa: E402
-from evpowertrain.vehicle import Vehicle  # noqa: E402
+from evpowertrain.model.motor_map import RPM_PER_RAD_S, MotorMap  # noqa: E402
+from evpowertrain.model.vehicle import Vehicle  # noqa: E402
 
 EFFICIENCY_LEVELS = [0.70, 0.80, 0.85, 0.88, 0.90, 0.92, 0.94, 0.95, 0.96]
 

@@ -17,10 +17,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from evpowertrain.design import default_design
-from evpowertrain.evaluate import evaluate
-from evpowertrain.front import hypervolume, non_dominated, normalisation
-from evpowertrain.front_plots import (
+from evpowertrain import files as atomic
+from evpowertrain.evaluation import evaluate
+from evpowertrain.model.design import default_design
+from evpowertrain.model.topology import topology
+from evpowertrain.optimisation.objectives import METRICS
+from evpowertrain.optimisation.pareto import hypervolume, non_dominated, normalisation
+from evpowertrain.optimisation.study import Constraint, Optimum, Study
+from evpowertrain.reporting.front_figures import (
     benchmarks,
     figure_stem,
     front_2d,
@@ -28,9 +32,6 @@ from evpowertrain.front_plots import (
     hypervolume_figure,
     pairs,
 )
-from evpowertrain.objectives import METRICS
-from evpowertrain.study import Constraint, Optimum, Study
-from evpowertrain.topology import topology
 
 #: Design variables as in fronts.csv (NaN where a topology has no such variable).
 VARIABLE_COLUMNS = ("front_kw", "rear_kw", "front_ratio", "rear_ratio", "battery_kwh", "cells")
@@ -581,7 +582,7 @@ def write_report(
             table = paper.with_paper(table, optimum.name)
         tables[optimum.name] = table
         files.append(out / f"{optimum.name}.csv")
-        table.to_csv(files[-1], index=False, float_format="%.6g")
+        atomic.write_csv(files[-1], table, float_format="%.6g")
 
     guidelines = pd.concat(
         [guideline_table(fronts, study.objectives, c, study.range_cycle) for c in cases],
@@ -590,7 +591,7 @@ def write_report(
     if paper:
         guidelines = paper.with_paper_guidelines(guidelines)
     files.append(out / "guidelines.csv")
-    guidelines.to_csv(files[-1], index=False, float_format="%.6g")
+    atomic.write_csv(files[-1], guidelines, float_format="%.6g")
 
     figures: list[tuple[str, Path]] = []
     marks = benchmarks(study.optima)
@@ -624,7 +625,7 @@ def write_report(
     if paper:
         checks = paper.conclusions(fronts, tables, guidelines)
         files.append(out / "conclusions.csv")
-        checks.to_csv(files[-1], index=False)
+        atomic.write_csv(files[-1], checks)
 
     lines = _study_lines(study) + _fronts_lines(study, fronts, history)
     if no_feasible:
@@ -664,7 +665,7 @@ def write_report(
     if seconds is not None:
         lines += [f"Run time: {seconds:.1f} s.", ""]
     files.append(out / "report.md")
-    files[-1].write_text("\n".join(lines))
+    atomic.write_text(files[-1], "\n".join(lines))
     return files
 
 

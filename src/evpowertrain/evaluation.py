@@ -13,15 +13,16 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from evpowertrain import engine, sizing
-from evpowertrain.battery import pack_resistance_ohm, uniform_ocv_table, usable_energy_j
-from evpowertrain.cycles import KMH_PER_MPS, Cycle, cycle_key, load_cycle
-from evpowertrain.design import Design, DesignBatch
+from evpowertrain import engine
 from evpowertrain.errors import invalid
-from evpowertrain.motor_map import RPM_PER_RAD_S, efficiency_from_loss
-from evpowertrain.topology import AxleDrive
-from evpowertrain.torque_split import brake_front_share
-from evpowertrain.vehicle import Vehicle
+from evpowertrain.model import sizing
+from evpowertrain.model.battery import pack_resistance_ohm, uniform_ocv_table, usable_energy_j
+from evpowertrain.model.cycles import KMH_PER_MPS, Cycle, cycle_key, load_cycle
+from evpowertrain.model.design import Design, DesignBatch
+from evpowertrain.model.motor_map import RPM_PER_RAD_S, efficiency_from_loss
+from evpowertrain.model.topology import AxleDrive
+from evpowertrain.model.torque_split import brake_front_share
+from evpowertrain.model.vehicle import Vehicle
 
 J_PER_KWH = 3.6e6
 

@@ -19,21 +19,21 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numba import njit, prange
 
-from evpowertrain.battery import (
+from evpowertrain.model.battery import (
     pack_ocv_uniform_v,
     power_discriminant,
     soc_after,
     terminal_current_a,
 )
-from evpowertrain.cycles import Cycle
-from evpowertrain.gearbox import (
+from evpowertrain.model.cycles import Cycle
+from evpowertrain.model.gearbox import (
     machine_speed_rad_s,
     machine_torque_nm,
     wheel_torque_from_machine_nm,
 )
-from evpowertrain.motor_map import envelope_torque_nm, loss_in_cell_w, speed_cell
-from evpowertrain.road_load import road_load_on_slope_n, wheel_speed_rad_s, wheel_torque_nm
-from evpowertrain.torque_split import axle_capacity_nm, best_front_share
+from evpowertrain.model.motor_map import envelope_torque_nm, loss_in_cell_w, speed_cell
+from evpowertrain.model.road_load import road_load_on_slope_n, wheel_speed_rad_s, wheel_torque_nm
+from evpowertrain.model.torque_split import axle_capacity_nm, best_front_share
 
 # Status codes (first failure of a design on a cycle).
 OK, TORQUE, SPEED, BATTERY_POWER, DEPLETED, OVERCHARGED, AXLES_TORQUE = range(7)

@@ -16,7 +16,8 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from evpowertrain.errors import EvptError, invalid, unknown_name
-from evpowertrain.motor_map import MotorMap, load_motor_map
+from evpowertrain.model.motor_map import MotorMap, load_motor_map
+from evpowertrain.model.sizing import case_study_powertrain_mass_kg
 
 BASELINE = "leaf_baseline.toml"
 
@@ -153,8 +154,6 @@ class Vehicle(_Model):
 
     @model_validator(mode="after")
     def _glider_has_mass(self) -> Vehicle:
-        from evpowertrain.sizing import case_study_powertrain_mass_kg  # sizing needs Vehicle
-
         powertrain = case_study_powertrain_mass_kg(self)
         if self.body.kerb_mass_kg <= powertrain:
             raise ValueError(

@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from evpowertrain.design_space import DesignSpace
 from evpowertrain.errors import EvptError, invalid
-from evpowertrain.front import closest, hypervolume, merge, normalisation
-from evpowertrain.problem import SizingProblem
+from evpowertrain.optimisation.design_space import DesignSpace
+from evpowertrain.optimisation.pareto import closest, hypervolume, merge, normalisation
+from evpowertrain.optimisation.problem import SizingProblem
 
 MAX_GRID = 50_000_000  # designs; at ~0.6 ms each, about eight hours on one core
 BATCH = 20_000  # rows evaluated at once (about 13 s of engine time)

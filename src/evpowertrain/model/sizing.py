@@ -5,11 +5,15 @@ All functions are vectorised over designs (`DesignBatch`).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from evpowertrain.design import DesignBatch, default_design
-from evpowertrain.topology import AxleDrive
-from evpowertrain.vehicle import Battery, Sizing, Vehicle
+from evpowertrain.model.design import DesignBatch, default_design
+from evpowertrain.model.topology import AxleDrive
+
+if TYPE_CHECKING:  # vehicle.py checks its glider mass with these functions
+    from evpowertrain.model.vehicle import Battery, Sizing, Vehicle
 
 
 def motor_mass_kg(power_kw, s: Sizing):

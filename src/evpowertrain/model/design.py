@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from evpowertrain.errors import EvptError, invalid
-from evpowertrain.topology import AxleDrive, Topology, topology
+from evpowertrain.model.topology import AxleDrive, Topology, topology
 
 DRIVE_LABELS = np.array([d.label for d in AxleDrive], dtype=object)
 AXLES = ("front", "rear")

@@ -14,17 +14,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from evpowertrain import engine, sizing
-from evpowertrain.cycles import KMH_PER_MPS, Cycle, cycle_key
-from evpowertrain.design import DesignBatch
+from evpowertrain import engine
 from evpowertrain.errors import unknown_name
-from evpowertrain.evaluate import (
+from evpowertrain.evaluation import (
     energy_kwh_per_100km,
     engine_inputs,
     range_km,
     usable_energy_kwh,
 )
-from evpowertrain.vehicle import Vehicle
+from evpowertrain.model import sizing
+from evpowertrain.model.cycles import KMH_PER_MPS, Cycle, cycle_key
+from evpowertrain.model.design import DesignBatch
+from evpowertrain.model.vehicle import Vehicle
 
 
 @dataclass(frozen=True)

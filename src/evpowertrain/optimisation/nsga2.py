@@ -11,7 +11,6 @@ gives the same front; resuming from a checkpoint continues the same random strea
 
 from __future__ import annotations
 
-import os
 import pickle
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -22,8 +21,9 @@ from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.termination import get_termination
 
 from evpowertrain.errors import EvptError
-from evpowertrain.front import closest, hypervolume, merge, normalisation
-from evpowertrain.problem import SizingProblem, WholeCells
+from evpowertrain.files import atomic_path
+from evpowertrain.optimisation.pareto import closest, hypervolume, merge, normalisation
+from evpowertrain.optimisation.problem import SizingProblem, WholeCells
 
 CHECKPOINT_FORMAT = "evpowertrain.checkpoint/1"
 
@@ -158,12 +158,8 @@ def _feasible(g: np.ndarray) -> np.ndarray:
 
 def _save(path: Path, state: RunState) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         pickle.dump(state, fh, protocol=pickle.HIGHEST_PROTOCOL)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 def check_checkpoint(path: Path, fingerprint: str) -> None:

@@ -1,5 +1,5 @@
 """The paper's optimisation results (Tables 6-7, Figures 13-17) and its conclusions, as data and
-as checks on our numbers. `evpowertrain.report` uses this for the study named "paper" only.
+as checks on our numbers. Reporting uses this for the study named "paper" only.
 
 The paper's battery capacities appear to be quoted at 3.8 V per cell while its costs follow
 3.7 V (our pack energy is cells x 33.1 Ah x 3.7 V), so each table carries the printed capacity
@@ -13,8 +13,8 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import pandas as pd
 
-from evpowertrain.front_plots import front_2d
-from evpowertrain.report import topology_scores
+from evpowertrain.reporting.front_figures import front_2d
+from evpowertrain.reporting.report import topology_scores
 
 STUDY_NAME = "paper"
 #: The case the paper's Tables 6-7 and Figures 13-14 are for.

@@ -20,10 +20,10 @@ import numpy as np
 from pymoo.core.problem import Problem
 from pymoo.core.repair import Repair
 
-from evpowertrain.cycles import Cycle
-from evpowertrain.design_space import DesignSpace
-from evpowertrain.objectives import METRICS, metrics
-from evpowertrain.vehicle import Vehicle
+from evpowertrain.model.cycles import Cycle
+from evpowertrain.model.vehicle import Vehicle
+from evpowertrain.optimisation.design_space import DesignSpace
+from evpowertrain.optimisation.objectives import METRICS, metrics
 
 PENALTY = 1e9
 FIXED_CONSTRAINTS = ("follow", "accel")

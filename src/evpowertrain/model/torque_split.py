@@ -13,8 +13,8 @@ import math
 
 from numba import njit
 
-from evpowertrain.gearbox import machine_speed_rad_s, machine_torque_nm
-from evpowertrain.motor_map import (
+from evpowertrain.model.gearbox import machine_speed_rad_s, machine_torque_nm
+from evpowertrain.model.motor_map import (
     electric_power_w,
     envelope_torque_nm,
     loss_at_grid,

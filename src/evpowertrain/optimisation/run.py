@@ -10,24 +10,20 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
-import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from evpowertrain.design_space import DesignSpace
-from evpowertrain.errors import EvptError, invalid
-from evpowertrain.evaluate import evaluate
-from evpowertrain.objectives import METRICS, metric
-from evpowertrain.optimise import Progress, Result, check_checkpoint, optimise
-from evpowertrain.problem import Bound, SizingProblem
-from evpowertrain.study import Case, Study
-from evpowertrain.sweep import SweepResult, compare, sweep
+from evpowertrain.evaluation import evaluate
+from evpowertrain.optimisation.design_space import DesignSpace
+from evpowertrain.optimisation.nsga2 import Progress, Result, check_checkpoint, optimise
+from evpowertrain.optimisation.objectives import METRICS, metric
+from evpowertrain.optimisation.problem import Bound, SizingProblem
+from evpowertrain.optimisation.study import Case, Study
+from evpowertrain.optimisation.sweep import SweepResult, compare, sweep
 
 # Design columns of fronts.csv (NaN where a topology has no such variable).
 DESIGN_COLUMNS = ("front_kw", "front_ratio", "rear_kw", "rear_ratio", "battery_kwh")
@@ -76,7 +72,7 @@ def fingerprint(study: Study, case: Case, topo: str) -> str:
     """A digest of everything that shapes one optimisation run (for checkpoint matching): the
     study's settings, the vehicle's contents (not its path), the cycles' traces, the case, the
     topology and the package version."""
-    from evpowertrain import __version__
+    from evpowertrain._version import __version__
 
     data = study.model_dump(exclude={"output", "description", "base_dir", "optima", "sweep"})
     data["vehicle"] = study.vehicle_for(case).model_dump(exclude={"base_dir", "sources"})
@@ -108,18 +104,6 @@ def hv_scale(study: Study) -> tuple[np.ndarray | None, np.ndarray | None]:
     ideal = np.array([ideal_by[o] for o in study.objectives]) * sign
     nadir = np.array([nadir_by[o] for o in study.objectives]) * sign
     return np.minimum(ideal, nadir), np.maximum(ideal, nadir)
-
-
-@dataclass
-class StudyResult:
-    """What a run wrote and how long it took."""
-
-    out: Path
-    fronts: pd.DataFrame
-    history: pd.DataFrame
-    files: list[Path] = field(default_factory=list)
-    seconds: float = 0.0
-    infeasible: dict[str, str] = field(default_factory=dict)
 
 
 def run_optimisations(
@@ -258,88 +242,3 @@ def objective_matrix(study: Study, table: pd.DataFrame) -> np.ndarray:
         values = table[m.column(study.range_cycle)].to_numpy(dtype=float)
         cols.append(-values if m.maximise else values)
     return np.stack(cols, axis=1) if cols else np.zeros((len(table), 0))
-
-
-def run_study(
-    study: Study,
-    out: Path | None = None,
-    *,
-    resume: bool = False,
-    on_generation: Callable[[str, str, Progress], None] | None = None,
-    on_stage: Callable[[str], None] | None = None,
-) -> StudyResult:
-    """Run `study` and write its results under `out` (default: the study's output folder)."""
-    start = time.perf_counter()
-    out = Path(out or study.output)
-    out.mkdir(parents=True, exist_ok=True)
-    fronts, history, infeasible = run_optimisations(
-        study, out, resume=resume, on_generation=on_generation
-    )
-    files = [out / "fronts.csv", out / "hypervolume.csv"]
-    write_atomic(files[0], fronts.to_csv(index=False, float_format="%.10g"))
-    write_atomic(files[1], history.to_csv(index=False, float_format="%.10g"))
-    write_atomic(out / "study.json", study.model_dump_json(indent=2))
-    files.append(out / "study.json")
-    check = None
-    if study.sweep.topologies:
-        if on_stage:
-            on_stage("dense reference sweeps")
-        sweep_fronts, check = sweep_check(
-            study,
-            fronts,
-            on_batch=(lambda label, d, t: on_stage(f"{label}: {d:,}/{t:,} designs"))
-            if on_stage
-            else None,
-        )
-        files += [out / "sweep_front.csv", out / "sweep_check.csv"]
-        write_atomic(files[-2], sweep_fronts.to_csv(index=False, float_format="%.10g"))
-        write_atomic(files[-1], check.to_csv(index=False, float_format="%.6g"))
-    if on_stage:
-        on_stage("report and figures")
-    from evpowertrain.report import write_report
-
-    seconds = time.perf_counter() - start
-    files += write_report(
-        out, study, fronts, history, sweep_check=check, seconds=seconds, no_feasible=infeasible
-    )
-    write_atomic(out / "no_feasible.json", json.dumps(infeasible, indent=2))
-    result = StudyResult(out, fronts, history, files, infeasible=infeasible)
-    result.seconds = time.perf_counter() - start
-    return result
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write `text` to `path` whole or not at all (a temporary file renamed over it)."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
-def report_from(out: Path) -> list[Path]:
-    """Write the report and figures again from the saved results of a run in `out`."""
-    from evpowertrain.report import write_report
-    from evpowertrain.study import study_from_dict
-
-    out = Path(out)
-    needed = ("study.json", "fronts.csv", "hypervolume.csv")
-    if not all((out / name).is_file() for name in needed):
-        raise invalid(
-            "results folder", str(out), f"a folder written by evpt optimise ({', '.join(needed)})"
-        )
-    try:
-        study = study_from_dict(json.loads((out / "study.json").read_text()), "study.json")
-        fronts = pd.read_csv(out / "fronts.csv", keep_default_na=True)
-        history = pd.read_csv(out / "hypervolume.csv")
-        check_path = out / "sweep_check.csv"
-        check = pd.read_csv(check_path) if check_path.is_file() else None
-    except (ValueError, pd.errors.ParserError) as exc:  # JSON and CSV parse errors
-        raise EvptError(f"results folder {out}: cannot read its results ({exc})") from None
-    missing = {"case", "topology", "feasible", "on_bound"} - set(fronts.columns)
-    if missing:
-        raise invalid(
-            f"{out}/fronts.csv columns", sorted(fronts.columns), f"also {sorted(missing)}"
-        )
-    fronts["on_bound"] = fronts["on_bound"].fillna("")
-    notes_path = out / "no_feasible.json"
-    notes = json.loads(notes_path.read_text()) if notes_path.is_file() else None
-    return write_report(out, study, fronts, history, sweep_check=check, no_feasible=notes)

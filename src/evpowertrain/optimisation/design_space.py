@@ -14,11 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from evpowertrain.design import DesignBatch
 from evpowertrain.errors import EvptError, invalid
-from evpowertrain.sizing import pack_energy_kwh
-from evpowertrain.topology import AxleDrive, Topology, topology
-from evpowertrain.vehicle import Vehicle
+from evpowertrain.model.design import DesignBatch
+from evpowertrain.model.sizing import pack_energy_kwh
+from evpowertrain.model.topology import AxleDrive, Topology, topology
+from evpowertrain.model.vehicle import Vehicle
 
 BATTERY_KINDS = ("energy", "cells")
 
