@@ -42,7 +42,8 @@ def test_an_upward_import_breaks_the_layers(tmp_path):
     src = tmp_path / "src"
     shutil.copytree(ROOT / "src" / "evpowertrain", src / "evpowertrain")
     gearbox = src / "evpowertrain" / "model" / "gearbox.py"
-    gearbox.write_text(gearbox.read_text() + "\nfrom evpowertrain.reporting import report  # noqa\n")
+    upward = "\nfrom evpowertrain.reporting import report  # noqa: F401\n"
+    gearbox.write_text(gearbox.read_text() + upward)
     run = _lint(src)
     assert run.returncode != 0
     assert "evpowertrain.model is not allowed to import evpowertrain.reporting" in run.stdout
