@@ -2,7 +2,10 @@
 so that they can be redrawn without simulating: the paper's Figures 13-14 and 16-17 (2-D fronts
 per topology with the case study's benchmark) and the hypervolume convergence of each run.
 
-Every figure is written as PNG and SVG next to the path it is given.
+Each figure is built on its own `matplotlib.figure.Figure` (no pyplot state, no backend
+chosen at import): `draw_pareto_front` and `draw_hypervolume` return it, to show in a
+notebook; `front_figure` and `hypervolume_figure` also write it with `save`, as PNG and SVG
+next to the path they are given, each file whole or not at all and the same bytes on every run.
 """
 
 from __future__ import annotations
@@ -12,15 +15,25 @@ from itertools import combinations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from evpowertrain import files
+from evpowertrain.optimisation.objectives import METRICS
+from evpowertrain.optimisation.pareto import non_dominated
+from evpowertrain.optimisation.study import Optimum
 
-from evpowertrain.optimisation.objectives import METRICS  # noqa: E402
-from evpowertrain.optimisation.pareto import non_dominated  # noqa: E402
-from evpowertrain.optimisation.study import Optimum  # noqa: E402
+#: Dots per inch of the PNG files (and of any raster part of an SVG).
+DPI = 130
+#: Salt of the SVG element ids: fixed, so that ids do not change from run to run.
+SVG_HASHSALT = "evpowertrain"
+#: Metadata of each file format: no date and no matplotlib version, so that a figure drawn
+#: again gives the same bytes (None leaves a key out).
+FILE_METADATA: dict[str, dict[str, str | None]] = {
+    "png": {"Software": None},
+    "svg": {"Date": None, "Creator": None},
+}
 
 #: Marker and colour of the paper's four topologies; other topologies take the next free pair.
 TOPOLOGY_STYLE: dict[str, tuple[str, str]] = {
@@ -78,19 +91,23 @@ def benchmarks(optima: Sequence[Optimum]) -> dict[str, float]:
     out: dict[str, float] = {}
     for optimum in optima:
         for c in optimum.constraints:
-            out.setdefault(c.metric, c.max if c.max is not None else c.min)
+            bound = c.max if c.max is not None else c.min
+            if bound is not None:  # a constraint has a max or a min (Constraint checks)
+                out.setdefault(c.metric, bound)
     return out
 
 
-def save(fig, path: Path) -> list[Path]:
-    """Write `fig` as PNG and SVG next to `path` (no date in the SVG) and close it."""
+def save(fig: Figure, path: Path) -> list[Path]:
+    """Write `fig` as PNG and SVG next to `path` (its suffix replaced), each atomically (a file
+    written over is replaced whole or left as it was) and reproducibly (`FILE_METADATA`,
+    `SVG_HASHSALT`). Returns the PNG and SVG paths."""
     written = []
-    with plt.rc_context({"svg.hashsalt": "evpowertrain"}):
-        for suffix in (".png", ".svg"):
-            target = Path(path).with_suffix(suffix)
-            fig.savefig(target, dpi=130, metadata={"Date": None} if suffix == ".svg" else None)
+    with matplotlib.rc_context({"svg.hashsalt": SVG_HASHSALT}):
+        for fmt, metadata in FILE_METADATA.items():
+            target = Path(path).with_suffix(f".{fmt}")
+            with files.atomic_path(target) as tmp:
+                fig.savefig(tmp, format=fmt, dpi=DPI, metadata=metadata)
             written.append(target)
-    plt.close(fig)
     return written
 
 
@@ -99,12 +116,11 @@ def case_title(points: pd.DataFrame, case: str) -> str:
     return f"{case} (payload {payload.iloc[0]:g} kg)" if len(payload) else case
 
 
-def front_figure(
+def draw_pareto_front(
     fronts: pd.DataFrame,
     case: str,
     x: str,
     y: str,
-    path: Path,
     *,
     range_cycle: str = "nedc",
     benchmark: float | None = None,
@@ -112,17 +128,17 @@ def front_figure(
     reference_label: str = "case study",
     title: str | None = None,
     cloud: bool = True,
-) -> list[Path]:
+) -> Figure:
     """2-D Pareto fronts of metric `y` against metric `x` (metric names), one marker and colour
     per topology, from the feasible rows of `case` in `fronts`; with `cloud`, every front design
     (the full-objective front seen in these two) as faint dots behind. `benchmark` draws a
     vertical line at that `x` value; `reference` (columns of a result row, e.g. the case
-    study's) is drawn as a star where both its values are finite. Returns the PNG and SVG
-    paths."""
+    study's) is drawn as a star where both its values are finite."""
     points = fronts[(fronts["case"] == case) & fronts["feasible"].astype(bool)]
     xcol, ycol = METRICS[x].column(range_cycle), METRICS[y].column(range_cycle)
     topologies = list(dict.fromkeys(fronts["topology"]))
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    fig = Figure(figsize=(6.4, 4.6))
+    ax = fig.subplots()
     for topo in topologies:
         own = points[points["topology"] == topo]
         front = front_2d(own, [x, y], range_cycle)
@@ -173,20 +189,49 @@ def front_figure(
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8, title="topology (2-D front designs)", title_fontsize=8)
     fig.tight_layout()
+    return fig
+
+
+def front_figure(
+    fronts: pd.DataFrame,
+    case: str,
+    x: str,
+    y: str,
+    path: Path,
+    *,
+    range_cycle: str = "nedc",
+    benchmark: float | None = None,
+    reference: Mapping[str, float] | None = None,
+    reference_label: str = "case study",
+    title: str | None = None,
+    cloud: bool = True,
+) -> list[Path]:
+    """`draw_pareto_front` written as PNG and SVG next to `path`; returns both paths."""
+    fig = draw_pareto_front(
+        fronts,
+        case,
+        x,
+        y,
+        range_cycle=range_cycle,
+        benchmark=benchmark,
+        reference=reference,
+        reference_label=reference_label,
+        title=title,
+        cloud=cloud,
+    )
     return save(fig, path)
 
 
-def hypervolume_figure(history: pd.DataFrame, path: Path, *, title: str | None = None):
+def draw_hypervolume(history: pd.DataFrame, *, title: str | None = None) -> Figure:
     """Hypervolume of each run's front against the generation (`hypervolume.csv`): one panel
-    per case, one line per topology. Returns the PNG and SVG paths."""
+    per case, one line per topology."""
     cases = list(dict.fromkeys(history["case"]))
     topologies = list(dict.fromkeys(history["topology"]))
-    fig, axes = plt.subplots(
-        1, len(cases), figsize=(5.2 * len(cases), 4.0), squeeze=False, sharey=True
-    )
+    fig = Figure(figsize=(5.2 * len(cases), 4.0))
+    axes = fig.subplots(1, len(cases), squeeze=False, sharey=True)
     for ax, case in zip(axes.flat, cases, strict=True):
         for topo, runs in history[history["case"] == case].groupby("topology", sort=False):
-            marker, colour = topology_style(topo, topologies)
+            marker, colour = topology_style(str(topo), topologies)
             ax.plot(
                 runs["generation"],
                 runs["hypervolume"],
@@ -204,4 +249,11 @@ def hypervolume_figure(history: pd.DataFrame, path: Path, *, title: str | None =
     axes.flat[0].set_ylabel("hypervolume of the front (normalised objectives)")
     fig.suptitle(title or "NSGA-II convergence: hypervolume per generation", fontsize=10)
     fig.tight_layout()
-    return save(fig, path)
+    return fig
+
+
+def hypervolume_figure(
+    history: pd.DataFrame, path: Path, *, title: str | None = None
+) -> list[Path]:
+    """`draw_hypervolume` written as PNG and SVG next to `path`; returns both paths."""
+    return save(draw_hypervolume(history, title=title), path)

@@ -1,18 +1,18 @@
-"""Figures, each drawn from saved result tables so that it can be redrawn without simulating."""
+"""Figures of motor maps, each drawn from saved result tables so that it can be redrawn without
+simulating: `draw_operating_points` returns the `matplotlib.figure.Figure` (no pyplot state),
+`operating_points_figure` writes it as PNG and SVG with `front_figures.save`."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from evpowertrain.model.motor_map import RPM_PER_RAD_S, MotorMap  # noqa: E402
-from evpowertrain.model.vehicle import Vehicle  # noqa: E402
+from evpowertrain.model.motor_map import RPM_PER_RAD_S, MotorMap
+from evpowertrain.model.vehicle import Vehicle
+from evpowertrain.reporting.front_figures import save
 
 EFFICIENCY_LEVELS = [0.70, 0.80, 0.85, 0.88, 0.90, 0.92, 0.94, 0.95, 0.96]
 
@@ -30,18 +30,18 @@ def map_efficiency_grid(motor_map: MotorMap, power_kw: float, n: int = 121):
     return w * RPM_PER_RAD_S, t * scale, eta, speed * RPM_PER_RAD_S, limit[0] * scale
 
 
-def operating_points_figure(vehicle: Vehicle, points: pd.DataFrame, path: Path) -> list[Path]:
+def draw_operating_points(vehicle: Vehicle, points: pd.DataFrame) -> Figure:
     """The paper's Figures 7-8 with operating points: per topology, its front machine's map
     (scaled to the rating) and where each machine worked over the cycle.
 
     `points` has columns topology, axle, drive, machine_kw, machine_speed_rpm,
     machine_torque_nm (one row per machine and time step, as written by the fixed-power study).
-    Writes PNG and SVG next to `path` and returns both paths.
     """
     topologies = list(dict.fromkeys(points["topology"]))
     cols = min(2, len(topologies))
     rows = int(np.ceil(len(topologies) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(6.2 * cols, 4.4 * rows), squeeze=False)
+    fig = Figure(figsize=(6.2 * cols, 4.4 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax, topo in zip(axes.flat, topologies, strict=False):
         sel = points[points["topology"] == topo]
         front = sel[sel["axle"] == "front"]
@@ -77,10 +77,9 @@ def operating_points_figure(vehicle: Vehicle, points: pd.DataFrame, path: Path) 
     for ax in list(axes.flat)[len(topologies) :]:
         ax.set_visible(False)
     fig.tight_layout()
-    written = []
-    for suffix in (".png", ".svg"):
-        target = Path(path).with_suffix(suffix)
-        fig.savefig(target, dpi=130)
-        written.append(target)
-    plt.close(fig)
-    return written
+    return fig
+
+
+def operating_points_figure(vehicle: Vehicle, points: pd.DataFrame, path: Path) -> list[Path]:
+    """`draw_operating_points` written as PNG and SVG next to `path`; returns both paths."""
+    return save(draw_operating_points(vehicle, points), path)
