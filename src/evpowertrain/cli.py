@@ -194,21 +194,12 @@ def optimise(
 ) -> None:
     """Optimise every topology and case of a study: Pareto fronts, optima, figures, report."""
     from evpowertrain.optimisation.study import load_study
+    from evpowertrain.workflow import with_algorithm
 
-    study = _with_algorithm(load_study(study_file), population, generations, seed)
+    study = with_algorithm(
+        load_study(study_file), population=population, generations=generations, seed=seed
+    )
     _run_study(study, out, resume)
-
-
-def _with_algorithm(study, population, generations, seed):
-    algorithm = dict(study.algorithm.model_dump())
-    if population is not None:
-        algorithm["population"] = population
-    if generations is not None:
-        algorithm["generations"] = generations
-    changes = {"algorithm": algorithm}
-    if seed is not None:
-        changes["seed"] = seed
-    return study.with_changes(**changes)
 
 
 @study_app.command("paper")
@@ -245,21 +236,45 @@ def sweep_command(
     """Full-factorial grid over one topology's design space: its non-dominated feasible
     designs to DIR/sweep_front.csv (the columns of fronts.csv), compared with DIR/fronts.csv
     when that holds the same case and topology."""
-    import pandas as pd
     from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
 
-    from evpowertrain.model.topology import topology as find_topology
-    from evpowertrain.optimisation.run import objective_matrix, problem_for, run_sweep
     from evpowertrain.optimisation.study import load_study
-    from evpowertrain.optimisation.sweep import compare
+    from evpowertrain.workflow import output_folder, plan_sweep, study_topology, sweep_study
 
     study = load_study(study_file)
-    topo = find_topology(topology).name
-    if topo not in study.topologies:
-        raise invalid("--topology", topology, f"one of the study's {study.topologies}")
-    chosen = study.case(case) if case else study.cases[0]
+    topo = study_topology(study, topology, field="--topology")
+    steps = _resolution_steps(resolution or [])
+    folder = output_folder(out or study.output, field="--out")
+    plan = plan_sweep(study, topo, case=case, points=points, resolution=steps or None, out=folder)
+    with Progress(
+        *Progress.get_default_columns()[:-1],
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        console=console,
+    ) as progress:
+        task = progress.add_task(plan.label, total=None)
+        outcome = sweep_study(
+            plan, on_batch=lambda done, total: progress.update(task, completed=done, total=total)
+        )
+    result = outcome.result
+    console.print(
+        f"{result.evaluated:,} designs, {result.feasible:,} feasible, "
+        f"{len(result.x)} on the front: {outcome.path}"
+    )
+    if outcome.no_feasible is not None:
+        console.print(outcome.no_feasible)
+    if outcome.hypervolume is not None:
+        hv = outcome.hypervolume
+        console.print(
+            f"hypervolume: optimiser {hv.optimiser:.5f}, sweep {hv.sweep:.5f}, "
+            f"difference {100 * hv.difference:+.2f} %"
+        )
+
+
+def _resolution_steps(items: list[str]) -> dict[str, float]:
+    """--resolution VARIABLE=STEP options as {variable: step}."""
     steps = {}
-    for item in resolution or []:
+    for item in items:
         name, sep, value = item.partition("=")
         try:
             steps[name.strip()] = float(value)
@@ -267,61 +282,7 @@ def sweep_command(
             sep = ""
         if not sep:
             raise invalid("--resolution", item, "VARIABLE=STEP, e.g. front_kw=1")
-    out = Path(out or study.output)
-    if out.exists() and not out.is_dir():
-        raise invalid("--out", str(out), "a folder (this is a file)")
-    out.mkdir(parents=True, exist_ok=True)
-    from evpowertrain.optimisation.sweep import grid_axes, grid_size
-
-    grid_size(grid_axes(study.space(topo), points or study.sweep.points_for(topo), steps or None))
-    with Progress(
-        *Progress.get_default_columns()[:-1],
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-        console=console,
-    ) as progress:
-        task = progress.add_task(f"sweep {chosen.name} {topo}", total=None)
-        table, result = run_sweep(
-            study,
-            chosen,
-            topo,
-            points,
-            steps or None,
-            on_batch=lambda done, total: progress.update(task, completed=done, total=total),
-        )
-    path = out / "sweep_front.csv"
-    if path.is_file():  # keep the rows of other cases and topologies (e.g. the study's sweeps)
-        old = pd.read_csv(path)
-        if {"case", "topology"} <= set(old.columns):
-            old = old[(old["case"] != chosen.name) | (old["topology"] != topo)]
-            table = pd.concat([old, table], ignore_index=True) if len(old) else table
-    atomic.write_csv(path, table, float_format="%.10g")
-    console.print(
-        f"{result.evaluated:,} designs, {result.feasible:,} feasible, "
-        f"{len(result.x)} on the front: {path}"
-    )
-    if result.closest_x is not None:
-        from evpowertrain.optimisation.run import no_feasible_message
-
-        problem = problem_for(study, chosen, topo)
-        console.print(
-            no_feasible_message(problem, result).replace(
-                "no feasible design", "no feasible design on the grid", 1
-            )
-        )
-    fronts_path = out / "fronts.csv"
-    if fronts_path.is_file() and len(result.f):
-        fronts = pd.read_csv(fronts_path)
-        mine = fronts[(fronts["case"] == chosen.name) & (fronts["topology"] == topo)]
-        if len(mine):
-            from evpowertrain.optimisation.run import hv_scale
-
-            ideal, nadir = hv_scale(study)
-            hv = compare(objective_matrix(study, mine), result.f, ideal, nadir)
-            console.print(
-                f"hypervolume: optimiser {hv['hv_front']:.5f}, sweep {hv['hv_reference']:.5f}, "
-                f"difference {100 * hv['difference']:+.2f} %"
-            )
+    return steps
 
 
 @app.command("report")

@@ -14,9 +14,19 @@ import pandas as pd
 
 from evpowertrain import files as atomic
 from evpowertrain.errors import EvptError, invalid
+from evpowertrain.model.topology import topology as find_topology
 from evpowertrain.optimisation.nsga2 import Progress
-from evpowertrain.optimisation.run import run_optimisations, sweep_check
-from evpowertrain.optimisation.study import Study, study_from_dict
+from evpowertrain.optimisation.run import (
+    hv_scale,
+    no_feasible_message,
+    objective_matrix,
+    problem_for,
+    run_optimisations,
+    run_sweep,
+    sweep_check,
+)
+from evpowertrain.optimisation.study import Case, Study, study_from_dict
+from evpowertrain.optimisation.sweep import SweepResult, compare, grid_axes, grid_size
 from evpowertrain.reporting.report import write_report
 
 
@@ -104,3 +114,151 @@ def report_from(out: Path) -> list[Path]:
     notes_path = out / "no_feasible.json"
     notes = json.loads(notes_path.read_text()) if notes_path.is_file() else None
     return write_report(out, study, fronts, history, sweep_check=check, no_feasible=notes)
+
+
+def with_algorithm(
+    study: Study,
+    *,
+    population: int | None = None,
+    generations: int | None = None,
+    seed: int | None = None,
+) -> Study:
+    """`study` with the NSGA-II population, generations and seed that are given changed (the
+    rest kept), validated again."""
+    algorithm = study.algorithm.model_dump()
+    if population is not None:
+        algorithm["population"] = population
+    if generations is not None:
+        algorithm["generations"] = generations
+    changes: dict[str, object] = {"algorithm": algorithm}
+    if seed is not None:
+        changes["seed"] = seed
+    return study.with_changes(**changes)
+
+
+def study_topology(study: Study, name: str, field: str = "topology") -> str:
+    """The name of topology `name` (any spelling `topology` accepts) if `study` optimises it;
+    else an error naming `field`."""
+    topo = find_topology(name).name
+    if topo not in study.topologies:
+        raise invalid(field, name, f"one of the study's {study.topologies}")
+    return topo
+
+
+def output_folder(path: str | Path, field: str = "out") -> Path:
+    """`path` as the folder to write into (it may not exist yet); an error naming `field` if it
+    is a file."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise invalid(field, str(out), "a folder (this is a file)")
+    return out
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A checked sweep of one case and topology of a study: the grid's `points` per variable
+    and `resolution` (steps) as the sweep will use them, its size in `designs`, and the
+    folder `out` that gets `sweep_front.csv`. Build it with `plan_sweep`."""
+
+    study: Study
+    case: Case
+    topology: str
+    points: int
+    resolution: dict[str, float] | None
+    designs: int
+    out: Path
+
+    @property
+    def label(self) -> str:
+        return f"sweep {self.case.name} {self.topology}"
+
+
+def plan_sweep(
+    study: Study,
+    topology: str,
+    *,
+    case: str | None = None,
+    points: int | None = None,
+    resolution: dict[str, float] | None = None,
+    out: str | Path | None = None,
+) -> SweepPlan:
+    """Check a sweep before it runs: `topology` is one of the study's, `case` one of its cases
+    (default: the first), the grid of `points` per variable (default: the study's `[sweep]`)
+    or `resolution` steps (default: the study's, for this topology) is not too large, and `out`
+    (default: the study's output folder) is not a file."""
+    topo = study_topology(study, topology)
+    chosen = study.case(case) if case else study.cases[0]
+    if points is None:  # for the variables without a resolution
+        points = study.sweep.points_for(topo)
+    if resolution is None:
+        resolution = study.sweep.resolution_for(topo)
+    designs = grid_size(grid_axes(study.space(topo), points, resolution))
+    folder = output_folder(out or study.output)
+    return SweepPlan(study, chosen, topo, points, resolution, designs, folder)
+
+
+@dataclass(frozen=True)
+class HypervolumeComparison:
+    """Hypervolumes of the optimiser's front (from `fronts.csv`) and of the sweep's, on the
+    study's normalisation (see `sweep.compare`); `difference` is (optimiser - sweep) / sweep."""
+
+    optimiser: float
+    sweep: float
+    difference: float
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    """What a sweep found and wrote: the `front` rows (the columns of `fronts.csv`) now in
+    `path` (`sweep_front.csv`, beside the rows of other cases and topologies already there),
+    the grid's `result`, the closest design's message when none is feasible (`no_feasible`),
+    and the comparison with the optimiser's front when `fronts.csv` in the same folder holds
+    this case and topology (`hypervolume`)."""
+
+    path: Path
+    front: pd.DataFrame
+    result: SweepResult
+    no_feasible: str | None = None
+    hypervolume: HypervolumeComparison | None = None
+
+
+def sweep_study(
+    plan: SweepPlan, on_batch: Callable[[int, int], None] | None = None
+) -> SweepOutcome:
+    """Evaluate every design of the grid of `plan` (`on_batch(done, total)` after each batch),
+    write its non-dominated feasible designs to `plan.out/sweep_front.csv` (atomically, keeping
+    the rows of other cases and topologies), and compare them with `plan.out/fronts.csv`."""
+    study, case, topo = plan.study, plan.case, plan.topology
+    path = plan.out / "sweep_front.csv"
+    kept = None  # the rows of other cases and topologies (e.g. the study's sweeps)
+    if path.is_file():  # read before the long part, so that a bad file fails at once
+        old = _read_results(path)
+        if {"case", "topology"} <= set(old.columns):
+            kept = old[(old["case"] != case.name) | (old["topology"] != topo)]
+    plan.out.mkdir(parents=True, exist_ok=True)
+    front, result = run_sweep(study, case, topo, plan.points, plan.resolution, on_batch=on_batch)
+    rows = pd.concat([kept, front], ignore_index=True) if kept is not None and len(kept) else front
+    atomic.write_csv(path, rows, float_format="%.10g")
+    no_feasible = None
+    if result.closest_x is not None:
+        problem = problem_for(study, case, topo)
+        # no_feasible_message reads only closest_x and closest_g, which a SweepResult has too.
+        message = no_feasible_message(problem, result)  # type: ignore[arg-type]
+        no_feasible = message.replace("no feasible design", "no feasible design on the grid", 1)
+    comparison = None
+    fronts_path = plan.out / "fronts.csv"
+    if fronts_path.is_file() and len(result.f):
+        fronts = _read_results(fronts_path)
+        mine = fronts[(fronts["case"] == case.name) & (fronts["topology"] == topo)]
+        if len(mine):
+            ideal, nadir = hv_scale(study)
+            hv = compare(objective_matrix(study, mine), result.f, ideal, nadir)
+            comparison = HypervolumeComparison(hv["hv_front"], hv["hv_reference"], hv["difference"])
+    return SweepOutcome(path, front, result, no_feasible, comparison)
+
+
+def _read_results(path: Path) -> pd.DataFrame:
+    try:
+        return pd.read_csv(path)
+    except (ValueError, pd.errors.ParserError) as exc:  # EmptyDataError is a ValueError
+        raise EvptError(f"{path}: cannot read it as a results table ({exc})") from None
