@@ -1,28 +1,32 @@
-"""The `evpt` command line: JSON output, traces, and one-line errors with exit status 2."""
+"""The `evpt` command line: JSON output, traces, the cycle list, and one-line errors with exit
+status 2. Commands run in-process (typer's CliRunner, or `cli.run` for the error path of the
+console script); a few smoke tests run the installed script in a subprocess."""
 
 import json
+import re
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
+
+from evpowertrain.cli import app, run
+from evpowertrain.model.cycles import cycle_names, load_cycle
 
 
-def evpt(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "evpowertrain", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-    )
+def invoke(*args):
+    """`evpt ARGS` in-process; the result has exit_code, stdout, stderr and any exception."""
+    return CliRunner().invoke(app, list(args))
 
 
 def test_simulate_json_has_the_documented_keys(tmp_path):
     trace = tmp_path / "trace.csv"
-    done = evpt(
+    done = invoke(
         "simulate", "--topology", "IWM-SA", "--cycle", "nedc", "--json", "--trace", str(trace)
     )
-    assert done.returncode == 0, done.stderr
+    assert done.exit_code == 0, done.output
     out = json.loads(done.stdout)
     for key in (
         "energy_kwh_per_100km",
@@ -38,9 +42,19 @@ def test_simulate_json_has_the_documented_keys(tmp_path):
     assert trace.read_text().splitlines()[0].startswith("time_s,dt_s,speed_kmh")
 
 
+def test_simulate_table_names_the_design_and_the_trace(tmp_path):
+    trace = tmp_path / "trace.csv"
+    done = invoke("simulate", "--topology", "SM-SA", "--cycle", "udds", "--trace", str(trace))
+    assert done.exit_code == 0, done.output
+    assert "SM-SA on udds" in done.stdout and "energy_kwh_per_100km" in done.stdout
+    words = " ".join(done.stdout.split())  # rich wraps long lines at the console width
+    assert words.endswith(f"trace written to {trace}")
+    assert trace.is_file()
+
+
 def test_infeasible_design_reports_reason_not_crash():
-    done = evpt("simulate", "--total-kw", "15", "--json")
-    assert done.returncode == 0, done.stderr
+    done = invoke("simulate", "--total-kw", "15", "--json")
+    assert done.exit_code == 0, done.output
     out = json.loads(done.stdout)
     assert out["feasible"] is False and out["energy_kwh_per_100km"] is None
     assert "torque" in out["infeasible_reason"]
@@ -100,7 +114,7 @@ def _motoring_only(raw):
         ("cycle name in capitals", "Did you mean 'cadc'"),
     ],
 )
-def test_bad_input_is_one_line_exit_2(tmp_path, case, needle):
+def test_bad_input_is_one_line_exit_2(tmp_path, capsys, case, needle):
     args = {
         "negative mass": lambda: [
             _vehicle_with(tmp_path, "kerb_mass_kg = 1521.0", "kerb_mass_kg = -5.0")
@@ -130,15 +144,73 @@ def test_bad_input_is_one_line_exit_2(tmp_path, case, needle):
         "trace into a missing folder": lambda: ["--trace", str(tmp_path / "no" / "t.csv")],
         "cycle name in capitals": lambda: ["--cycle", "CADC"],
     }[case]()
-    done = evpt("simulate", *args)
-    assert done.returncode == 2, (done.stdout, done.stderr)
-    message = done.stderr.strip()
-    assert needle in message
-    assert "Traceback" not in done.stderr and len(message.splitlines()) == 1
+    status = run(["simulate", *args])  # the console script's path: main() exits with it
+    out, err = capsys.readouterr()
+    assert status == 2, (out, err)
+    message = err.strip()
+    assert message.startswith("error: ") and needle in message
+    assert len(message.splitlines()) == 1 and out == ""
 
 
-def test_cycles_lists_every_cycle():
-    done = evpt("cycles")
-    assert done.returncode == 0
-    for name in ("cadc", "cadc130", "nedc", "wltc3b", "udds", "hwfet", "cadc_motorway150"):
-        assert name in done.stdout
+def test_cycles_lists_every_packaged_cycle():
+    """One row per packaged cycle, each with its own duration, distance and top speed."""
+    done = invoke("cycles")
+    assert done.exit_code == 0, done.output
+    rows = {}
+    for line in done.stdout.splitlines():
+        cells = [c.strip() for c in re.split(r"[│┃]", line)[1:-1]]
+        if len(cells) == 5 and cells[0] and cells[0] != "name":
+            rows[cells[0]] = cells[1:4]
+    assert sorted(rows) == sorted(cycle_names())
+    for name, cells in rows.items():
+        c = load_cycle(name)
+        assert cells == [f"{c.duration_s:.0f}", f"{c.distance_km:.3f}", f"{c.max_speed_kmh:.1f}"]
+
+
+def test_main_exits_with_the_status_of_run(monkeypatch, capsys):
+    from evpowertrain import cli
+
+    monkeypatch.setattr(sys, "argv", ["evpt", "simulate", "--cycle", "artemis"])
+    with pytest.raises(SystemExit) as exit_:
+        cli.main()
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.startswith("error: cycle 'artemis' is not recognised")
+    monkeypatch.setattr(sys, "argv", ["evpt", "cycles"])
+    with pytest.raises(SystemExit) as exit_:
+        cli.main()
+    assert exit_.value.code == 0 and "hwfet" in capsys.readouterr().out
+
+
+# Smoke tests of the installed entry points, in a subprocess as a user runs them.
+
+
+def _script(*args):
+    evpt = shutil.which("evpt", path=str(Path(sys.executable).parent))
+    assert evpt, "the evpt console script is not installed beside this Python"
+    return subprocess.run([evpt, *args], capture_output=True, text=True, timeout=300)
+
+
+def test_console_script_shows_help():
+    done = _script("--help")
+    assert done.returncode == 0, done.stderr
+    for command in ("cycles", "simulate", "optimise", "sweep", "report", "study"):
+        assert command in done.stdout
+
+
+def test_console_script_runs_a_design():
+    done = _script("simulate", "--topology", "IWM-SA", "--cycle", "nedc", "--json")
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    assert out["feasible"] is True and out["range_nedc_km"] > 100
+
+
+def test_python_m_evpowertrain_fails_with_one_line_and_status_2():
+    done = subprocess.run(
+        [sys.executable, "-m", "evpowertrain", "simulate", "--total-kw", "0"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 2
+    assert done.stderr.startswith("error: machine_kw[0][front] = 0 is not allowed")
+    assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated
 
@@ -297,28 +298,34 @@ def report_command(
 
 
 def main() -> None:
-    """Entry point: user errors become one line on stderr and exit status 2."""
+    """Entry point of the `evpt` console script: exits with the status of `run`."""
+    sys.exit(run())
+
+
+def run(args: Sequence[str] | None = None) -> int:
+    """Run the command line on `args` (default: the process's arguments) and return its exit
+    status: user errors become one line on stderr and status 2."""
     try:
-        code = app(standalone_mode=False)
+        code = app(args=None if args is None else list(args), standalone_mode=False)
     except EvptError as exc:
-        _fail(str(exc))
+        return _fail(str(exc))
     except OSError as exc:  # an output path that cannot be written
-        _fail(f"{exc.filename or 'file'}: {exc.strerror or exc}")
+        return _fail(f"{exc.filename or 'file'}: {exc.strerror or exc}")
     except typer.Abort:
-        _fail("aborted")
+        return _fail("aborted")
     except Exception as exc:
         # Typer's usage errors (unknown option, bad value, missing argument) carry exit code
         # 2 and a message; typer >= 0.26 vendors click, so they are matched by that shape.
         if getattr(exc, "exit_code", None) == 2 and hasattr(exc, "format_message"):
             ctx = getattr(exc, "ctx", None)
             hint = f" (try '{ctx.command_path} --help')" if ctx is not None else ""
-            _fail(f"{exc.format_message()}{hint}")
+            return _fail(f"{exc.format_message()}{hint}")
         raise
-    sys.exit(code if isinstance(code, int) else 0)
+    return code if isinstance(code, int) else 0
 
 
-def _fail(message: str) -> None:
+def _fail(message: str) -> int:
     Console(stderr=True).print(
         f"error: {' '.join(message.split())}", markup=False, highlight=False, soft_wrap=True
     )
-    sys.exit(2)
+    return 2
