@@ -222,7 +222,7 @@ def accel_reason(code: int, reached_mps: float, vehicle: Vehicle) -> str:
 
 
 @dataclass(frozen=True)
-class Simulation:
+class SimulationResult:
     """One design over one cycle: `summary` (one row of `evaluate`'s table, as a dict), the
     per-step `trace` (a DataFrame) and the energy balance `energy_j` (dict of J)."""
 
@@ -233,7 +233,7 @@ class Simulation:
 
 def simulate(
     vehicle: Vehicle, design: Design, cycle: str | Cycle = "cadc", range_cycle: str | Cycle = "nedc"
-) -> Simulation:
+) -> SimulationResult:
     """Simulate one design with a full time-series trace."""
     batch = as_batch(design)
     if len(batch) != 1:
@@ -242,7 +242,7 @@ def simulate(
     summary = evaluate(vehicle, batch, cycle, range_cycle).iloc[0].to_dict()
     inputs = engine_inputs(vehicle, batch)
     raw, run = engine.trace_cycle(inputs, 0, cycle)
-    return Simulation(
+    return SimulationResult(
         summary,
         trace_table(cycle, raw),
         {

@@ -124,8 +124,8 @@ class Sizing(_Model):
     pack_cost_offset_usd: NonNegative = 680.0
 
 
-class Simulation(_Model):
-    """Control and numerical settings."""
+class SimulationSettings(_Model):
+    """Control and numerical settings (the `[simulation]` section of a vehicle file)."""
 
     # Eq. (21) gives the front axle phi_F / (phi_F + phi_R) of the braking torque; the paper
     # says this keeps front braking >= rear, which holds only when phi_F >= phi_R. Set 0.5 to
@@ -148,7 +148,7 @@ class Vehicle(_Model):
     battery: Battery
     case_study: CaseStudy
     sizing: Sizing = Sizing()
-    simulation: Simulation = Simulation()
+    simulation: SimulationSettings = SimulationSettings()
     sources: dict[str, str] = Field(default_factory=dict)
     base_dir: str = Field(default="", description="folder that relative map paths start from")
 
