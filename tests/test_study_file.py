@@ -170,10 +170,23 @@ def test_cli_runs_a_study_no_design_can_meet(tmp_path):
     assert "range>=900 by" in run.stdout
 
 
-def test_range_columns_of_user_cycles_match_evaluate():
-    from evpowertrain.optimisation.objectives import cycle_key, metric
+def test_range_columns_of_user_cycles_match_evaluate(tmp_path, leaf):
+    """The optimiser names and computes the range over a user's cycle CSV as `evaluate`
+    does, so `fronts.csv` picks the right column of `evaluate`'s table."""
+    import evpowertrain as evpt
+    from evpowertrain.optimisation.objectives import cycle_key, metric, metrics
 
     assert cycle_key("CADC 130") == "cadc_130"
-    assert cycle_key("data/my trace.csv") == "my_trace"  # load_cycle names a CSV by its stem
-    assert metric("range").column("nedc") == "range_nedc_km"
-    assert metric("range_nedc_km").name == "range"
+    trace = tmp_path / "my trace.csv"
+    trace.write_text("time_s,speed_kmh\n0,0\n20,50\n60,50\n80,0\n")
+    designs = [evpt.default_design(leaf, t) for t in ("SM-SA", "IWM-SA")]
+    table = evpt.evaluate(leaf, designs, "cadc", str(trace))
+    column = metric("range").column(str(trace))
+    assert column == "range_my_trace_km"  # load_cycle names a CSV by its stem
+    assert metric(column).name == "range"
+    batch = evpt.DesignBatch.from_designs(designs)
+    ranged = metrics(leaf, batch, evpt.load_cycle("cadc"), evpt.load_cycle(str(trace)))["range"]
+    assert np.isfinite(ranged).all()
+    np.testing.assert_allclose(table[column].to_numpy(), ranged, rtol=1e-12)
+    default = evpt.evaluate(leaf, designs)
+    assert metric("range").column("nedc") in default.columns
