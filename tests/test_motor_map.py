@@ -191,3 +191,49 @@ def test_file_that_is_not_json(tmp_path):
     path.write_text('{"format": "evpowertrain.motor_map/1",\n  speed_rpm: [0, 1]}')
     with pytest.raises(EvptError, match=r"broken\.json.*line 2.*JSON"):
         load_motor_map(path)
+
+
+# Every packaged map: name -> (file in data/maps/, rated kW, a word of its `name`).
+PACKAGED = {"leaf_80kw_pmsm": ("leaf_80kw_pmsm.json", 80.0, "LEAF")}
+
+
+def test_the_packaged_maps_are_these():
+    from importlib import resources
+
+    from evpowertrain import motor_map_names
+    from evpowertrain.model.motor_map import PACKAGED_MAPS
+
+    assert {k: v[0] for k, v in PACKAGED.items()} == PACKAGED_MAPS
+    assert motor_map_names() == list(PACKAGED)
+    folder = resources.files("evpowertrain") / "data" / "maps"
+    assert sorted(PACKAGED_MAPS.values()) == sorted(p.name for p in folder.iterdir())
+
+
+@pytest.mark.parametrize("name", sorted(PACKAGED))
+def test_a_packaged_map_loads_by_name_as_from_its_file(name):
+    from importlib import resources
+
+    from evpowertrain.model.motor_map import packaged_map_name
+
+    file, rated_kw, word = PACKAGED[name]
+    m = load_motor_map(name)
+    assert m.rated_power_kw == rated_kw and word in m.name
+    with resources.as_file(resources.files("evpowertrain") / "data" / "maps" / file) as path:
+        from_file = load_motor_map(path)
+    np.testing.assert_array_equal(m.loss, from_file.loss)
+    np.testing.assert_array_equal(m.envelope_motoring, from_file.envelope_motoring)
+    assert packaged_map_name(name) == packaged_map_name(file) == name
+
+
+def test_a_name_that_is_not_a_map_nor_a_file_gets_the_valid_names(tmp_path, monkeypatch):
+    from evpowertrain.model.motor_map import packaged_map_name
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(EvptError) as info:
+        load_motor_map("leaf")
+    assert str(info.value) == (
+        "motor map 'leaf' is not recognised. Did you mean 'leaf_80kw_pmsm'? Valid: leaf_80kw_pmsm"
+    )
+    with pytest.raises(EvptError, match="motor map file = 'gone.json' is not allowed"):
+        load_motor_map("gone.json")
+    assert packaged_map_name("leaf") is None

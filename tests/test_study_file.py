@@ -2,6 +2,8 @@
 
 import subprocess
 import sys
+import tomllib
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -190,3 +192,60 @@ def test_range_columns_of_user_cycles_match_evaluate(tmp_path, leaf):
     np.testing.assert_allclose(table[column].to_numpy(), ranged, rtol=1e-12)
     default = evpt.evaluate(leaf, designs)
     assert metric("range").column("nedc") in default.columns
+
+
+# Every packaged study: name -> (file in data/studies/, its `name`, its topologies).
+PACKAGED = {"paper": ("paper.toml", "paper", ["SM-SA", "DM-DA", "IWM-SA", "IWM-DA"])}
+
+
+def test_the_packaged_studies_are_these():
+    from importlib import resources
+
+    from evpowertrain.optimisation.study import PACKAGED_STUDIES, study_names
+
+    assert {k: v[0] for k, v in PACKAGED.items()} == PACKAGED_STUDIES
+    assert study_names() == list(PACKAGED)
+    folder = resources.files("evpowertrain") / "data" / "studies"
+    assert sorted(PACKAGED_STUDIES.values()) == sorted(p.name for p in folder.iterdir())
+
+
+@pytest.mark.parametrize("name", sorted(PACKAGED))
+def test_a_packaged_study_loads_by_name(name):
+    file, study_name, topologies = PACKAGED[name]
+    study = load_study(name)
+    assert (study.name, study.topologies) == (study_name, topologies)
+    assert tomllib.loads(packaged_study_text(name))["name"] == study_name
+
+
+@pytest.mark.parametrize(
+    ("given", "message"),
+    [
+        ("papr", "study 'papr' is not recognised. Did you mean 'paper'? Valid: paper"),
+        ("none.toml", "study file = 'none.toml' is not allowed: an existing TOML file or one of"),
+    ],
+)
+def test_an_unknown_study_is_one_line_with_the_valid_names(tmp_path, monkeypatch, given, message):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(EvptError) as info:
+        load_study(given)
+    assert str(info.value).startswith(message)
+    with pytest.raises(EvptError, match="study 'papr' is not recognised"):
+        packaged_study_text("papr")
+
+
+def test_a_study_names_a_packaged_vehicle_or_a_file_beside_it(tmp_path, leaf):
+    (tmp_path / "named.toml").write_text(HEAD + 'vehicle = "leaf"\n')
+    assert load_study(tmp_path / "named.toml").base_vehicle == leaf
+    text = (tmp_path / "named.toml").read_text().replace('"leaf"', '"leef"')
+    (tmp_path / "typo.toml").write_text(text)
+    with pytest.raises(EvptError) as info:
+        load_study(tmp_path / "typo.toml")
+    assert str(info.value) == (
+        "typo.toml: vehicle 'leef' is not recognised. Did you mean 'leaf'? Valid: leaf"
+    )
+    # A file beside the study wins over a packaged name.
+    text = (resources.files("evpowertrain") / "data" / "leaf_baseline.toml").read_text()
+    heavy = text.replace("kerb_mass_kg = 1521.0", "kerb_mass_kg = 1600.0")
+    assert heavy != text
+    (tmp_path / "leaf").write_text(heavy)
+    assert load_study(tmp_path / "named.toml").base_vehicle.body.kerb_mass_kg == 1600.0

@@ -114,3 +114,62 @@ def test_with_changes_keeps_the_rest(leaf):
     assert heavy.body.payload_kg == 395.0
     assert heavy.body.kerb_mass_kg == leaf.body.kerb_mass_kg
     assert heavy.battery == leaf.battery
+
+
+# Every packaged vehicle: name -> (file in data/, a word of its `name`, kerb mass kg).
+PACKAGED = {"leaf": ("leaf_baseline.toml", "LEAF", 1521.0)}
+
+
+def test_the_packaged_vehicles_are_these():
+    from evpowertrain.model.vehicle import PACKAGED_VEHICLES
+
+    assert {k: v[0] for k, v in PACKAGED.items()} == PACKAGED_VEHICLES
+    assert evpt.vehicle_names() == list(PACKAGED)
+    files = sorted(p.name for p in resources.files("evpowertrain").joinpath("data").iterdir())
+    assert sorted(PACKAGED_VEHICLES.values()) == [f for f in files if f.endswith(".toml")]
+
+
+@pytest.mark.parametrize("name", sorted(PACKAGED))
+def test_a_packaged_vehicle_loads_by_name_as_from_its_file(name):
+    file, word, kerb_kg = PACKAGED[name]
+    vehicle = evpt.load_vehicle(name)
+    assert word in vehicle.name
+    assert vehicle.body.kerb_mass_kg == kerb_kg
+    with resources.as_file(resources.files("evpowertrain") / "data" / file) as path:
+        assert evpt.load_vehicle(path) == vehicle
+
+
+def test_no_name_is_the_leaf_baseline():
+    assert evpt.load_vehicle() == evpt.load_vehicle("leaf")
+
+
+@pytest.mark.parametrize(
+    ("given", "message"),
+    [
+        ("leef", "vehicle 'leef' is not recognised. Did you mean 'leaf'? Valid: leaf"),
+        ("nowhere.toml", "vehicle file = 'nowhere.toml' is not allowed: an existing TOML file"),
+    ],
+)
+def test_an_unknown_vehicle_is_one_line_with_the_valid_names(tmp_path, monkeypatch, given, message):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(EvptError) as info:
+        evpt.load_vehicle(given)
+    assert str(info.value) == message
+
+
+def test_a_vehicle_file_names_a_packaged_map_by_name_or_file_name(tmp_path, leaf):
+    text = (resources.files("evpowertrain") / "data" / "leaf_baseline.toml").read_text()
+    assert 'map_file = "leaf_80kw_pmsm.json"' in text
+    (tmp_path / "v.toml").write_text(
+        text.replace('map_file = "leaf_80kw_pmsm.json"', 'map_file = "leaf_80kw_pmsm"')
+    )
+    by_name = evpt.load_vehicle(tmp_path / "v.toml").central_map
+    np.testing.assert_array_equal(by_name.loss, leaf.central_map.loss)
+    assert by_name.rated_power_kw == leaf.central_map.rated_power_kw
+
+
+def test_simulation_settings_are_the_simulation_section(leaf):
+    assert isinstance(leaf.simulation, evpt.SimulationSettings)
+    changed = leaf.with_changes(simulation={"accel_steps": 800})
+    assert changed.simulation.accel_steps == 800
+    assert changed.simulation.torque_split_steps == leaf.simulation.torque_split_steps

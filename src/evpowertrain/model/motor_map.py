@@ -18,12 +18,16 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 from numba import njit
 
-from evpowertrain.errors import EvptError, invalid
+from evpowertrain.errors import EvptError, invalid, unknown_name
+
+#: Packaged maps (data/maps/): name -> file. A vehicle file may give either as its `map_file`.
+PACKAGED_MAPS: dict[str, str] = {"leaf_80kw_pmsm": "leaf_80kw_pmsm.json"}
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 MAP_FORMAT = "evpowertrain.motor_map/1"
@@ -170,9 +174,37 @@ def efficiency_from_loss(mech_power_w, loss_w):
     return np.where(p > 0, np.clip(eta, 0.0, 1.0), 0.0)
 
 
-def load_motor_map(path: str | Path) -> MotorMap:
-    """Read and validate a map file (docs/motor-map.md) and resample it to normalised form."""
-    path = Path(path)
+def motor_map_names() -> list[str]:
+    """Names of the packaged motor maps."""
+    return list(PACKAGED_MAPS)
+
+
+def packaged_map_name(entry: str) -> str | None:
+    """The name of the packaged map that `entry` gives by its name or its file name (as a
+    vehicle file's `map_file` may), or None when it gives neither."""
+    by_file = {file: name for name, file in PACKAGED_MAPS.items()}
+    return entry if entry in PACKAGED_MAPS else by_file.get(entry)
+
+
+def load_motor_map(name_or_path: str | Path) -> MotorMap:
+    """A packaged map by name (see `motor_map_names()`), or a map file by path (JSON, format
+    in docs/motor-map.md), validated and resampled to normalised form.
+
+    The paper's in-wheel machine is not a file: it is derived from the central map with the
+    vehicle's `[in_wheel_machine]` factors (`load_vehicle("leaf").in_wheel_map`).
+    """
+    text = str(name_or_path)
+    if text in PACKAGED_MAPS:
+        ref = resources.files("evpowertrain") / "data" / "maps" / PACKAGED_MAPS[text]
+        with resources.as_file(ref) as packaged:
+            return _read_map(Path(packaged))
+    path = Path(text)
+    if path.suffix.lower() != ".json" and not path.exists():
+        raise unknown_name("motor map", text, PACKAGED_MAPS)
+    return _read_map(path)
+
+
+def _read_map(path: Path) -> MotorMap:
     label = f"motor map {path.name}"
     try:
         raw = json.loads(path.read_text())

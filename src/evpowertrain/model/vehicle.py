@@ -16,10 +16,12 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from evpowertrain.errors import EvptError, invalid, unknown_name
-from evpowertrain.model.motor_map import MotorMap, load_motor_map
+from evpowertrain.model.motor_map import MotorMap, load_motor_map, packaged_map_name
 from evpowertrain.model.sizing import case_study_powertrain_mass_kg
 
-BASELINE = "leaf_baseline.toml"
+#: Packaged vehicles (data/): name -> TOML file.
+PACKAGED_VEHICLES: dict[str, str] = {"leaf": "leaf_baseline.toml"}
+DEFAULT_VEHICLE = "leaf"
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
@@ -165,14 +167,14 @@ class Vehicle(_Model):
     @cached_property
     def central_map(self) -> MotorMap:
         """The central machine's map, as loaded from its file."""
-        return load_motor_map(_map_path(self.machine.map_file, self.base_dir))
+        return _load_map(self.machine.map_file, self.base_dir)
 
     @cached_property
     def in_wheel_map(self) -> MotorMap:
         """The in-wheel machine's map: its own file, or derived from the central map."""
         spec = self.in_wheel_machine
         if spec.map_file:
-            return load_motor_map(_map_path(spec.map_file, self.base_dir))
+            return _load_map(spec.map_file, self.base_dir)
         return self.central_map.derived(spec.torque_factor, spec.max_speed_rad_s, "in-wheel")
 
     def with_changes(self, **sections: dict[str, Any]) -> Vehicle:
@@ -192,24 +194,36 @@ def _sections() -> list[str]:
     return [k for k in Vehicle.model_fields if k not in ("name", "sources", "base_dir")]
 
 
-def _map_path(name: str, base_dir: str) -> Path:
-    packaged = resources.files("evpowertrain") / "data" / "maps" / name
-    if packaged.is_file():
-        return Path(str(packaged))
+def _load_map(name: str, base_dir: str) -> MotorMap:
+    """A `map_file` entry: a packaged map (by name or file name), else a path, relative to
+    the vehicle file's folder unless absolute."""
+    packaged = packaged_map_name(name)
+    if packaged:
+        return load_motor_map(packaged)
     path = Path(name)
     if not path.is_absolute() and base_dir:
         path = Path(base_dir) / path
     if not path.is_file():
         raise invalid("machine map_file", name, "a packaged map name or an existing file")
-    return path
+    return load_motor_map(path)
 
 
-def load_vehicle(path: str | Path | None = None) -> Vehicle:
-    """Read a vehicle TOML file; with no path, the packaged LEAF baseline."""
-    if path is None:
-        with resources.as_file(resources.files("evpowertrain") / "data" / BASELINE) as p:
-            return _read(Path(p), BASELINE)
-    path = Path(path)
+def vehicle_names() -> list[str]:
+    """Names of the packaged vehicles."""
+    return list(PACKAGED_VEHICLES)
+
+
+def load_vehicle(name_or_path: str | Path | None = None) -> Vehicle:
+    """A packaged vehicle by name (see `vehicle_names()`; none: the LEAF baseline, "leaf"), or
+    a vehicle TOML file by path."""
+    text = DEFAULT_VEHICLE if name_or_path is None else str(name_or_path)
+    if text in PACKAGED_VEHICLES:
+        file = PACKAGED_VEHICLES[text]
+        with resources.as_file(resources.files("evpowertrain") / "data" / file) as p:
+            return _read(Path(p), file)
+    path = Path(text)
+    if path.suffix.lower() != ".toml" and not path.exists():
+        raise unknown_name("vehicle", text, PACKAGED_VEHICLES)
     if not path.is_file():
         raise invalid("vehicle file", str(path), "an existing TOML file")
     return _read(path, path.name)

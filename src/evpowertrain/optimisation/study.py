@@ -15,14 +15,21 @@ from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from evpowertrain.errors import EvptError, invalid
+from evpowertrain.errors import EvptError, invalid, unknown_name
 from evpowertrain.model.cycles import Cycle, load_cycle
 from evpowertrain.model.topology import topology
-from evpowertrain.model.vehicle import Vehicle, load_vehicle, read_toml, validation_error
+from evpowertrain.model.vehicle import (
+    PACKAGED_VEHICLES,
+    Vehicle,
+    load_vehicle,
+    read_toml,
+    validation_error,
+)
 from evpowertrain.optimisation.design_space import BATTERY_KINDS, DesignSpace, design_space
 from evpowertrain.optimisation.objectives import METRICS, Metric, metric
 
-PACKAGED_STUDIES = {"paper": "paper.toml"}
+#: Packaged studies (data/studies/): name -> TOML file.
+PACKAGED_STUDIES: dict[str, str] = {"paper": "paper.toml"}
 
 
 class _Model(BaseModel):
@@ -125,7 +132,10 @@ class Study(_Model):
 
     name: str
     description: str = ""
-    vehicle: str = Field(default="", description="vehicle TOML (relative to the study file)")
+    vehicle: str = Field(
+        default="",
+        description="a packaged vehicle name, or a vehicle TOML (relative to the study file)",
+    )
     topologies: Annotated[list[str], Field(min_length=1)]
     objectives: Annotated[list[str], Field(min_length=2, max_length=3)]
     energy_cycle: str = "cadc"
@@ -222,12 +232,18 @@ class Study(_Model):
 
     @cached_property
     def base_vehicle(self) -> Vehicle:
+        """The study's vehicle: packaged by name (none: the default), or a TOML file whose
+        relative path starts from the study file's folder (a file there wins over a name)."""
         if not self.vehicle:
             return load_vehicle(None)
         path = Path(self.vehicle)
         if not path.is_absolute() and self.base_dir:
             path = Path(self.base_dir) / path
-        return load_vehicle(path)
+        if path.is_file() or path.suffix.lower() == ".toml":
+            return load_vehicle(path)
+        if self.vehicle in PACKAGED_VEHICLES:
+            return load_vehicle(self.vehicle)
+        raise unknown_name("vehicle", self.vehicle, PACKAGED_VEHICLES)
 
     def vehicle_for(self, case: Case) -> Vehicle:
         return self.base_vehicle.with_changes(body={"payload_kg": case.payload_kg})
@@ -274,22 +290,31 @@ class Study(_Model):
         return study_from_dict({**self.model_dump(), **fields}, self.name)
 
 
-def load_study(path: str | Path) -> Study:
-    """Read and validate a study TOML file, or a packaged study by name ('paper')."""
-    name = str(path)
-    if name in PACKAGED_STUDIES:
-        ref = resources.files("evpowertrain") / "data" / "studies" / PACKAGED_STUDIES[name]
+def study_names() -> list[str]:
+    """Names of the packaged studies."""
+    return list(PACKAGED_STUDIES)
+
+
+def load_study(name_or_path: str | Path) -> Study:
+    """A packaged study by name (see `study_names()`), or a study TOML file by path, read
+    and validated."""
+    text = str(name_or_path)
+    if text in PACKAGED_STUDIES:
+        ref = resources.files("evpowertrain") / "data" / "studies" / PACKAGED_STUDIES[text]
         with resources.as_file(ref) as p:
-            return _read(Path(p), PACKAGED_STUDIES[name])
-    path = Path(path)
+            return _read(Path(p), PACKAGED_STUDIES[text])
+    path = Path(text)
+    if path.suffix.lower() != ".toml" and not path.exists():
+        raise unknown_name("study", text, PACKAGED_STUDIES)
     if not path.is_file():
-        raise invalid(
-            "study file", str(path), f"an existing TOML file or one of {list(PACKAGED_STUDIES)}"
-        )
+        raise invalid("study file", str(path), f"an existing TOML file or one of {study_names()}")
     return _read(path, path.name)
 
 
 def packaged_study_text(name: str = "paper") -> str:
+    """The TOML text of packaged study `name`."""
+    if name not in PACKAGED_STUDIES:
+        raise unknown_name("study", name, PACKAGED_STUDIES)
     return (
         resources.files("evpowertrain") / "data" / "studies" / PACKAGED_STUDIES[name]
     ).read_text()
