@@ -9,11 +9,12 @@ import sys
 import time
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from evpowertrain.errors import EvptError
 from evpowertrain.optimisation.nsga2 import optimise
-from evpowertrain.optimisation.pareto import hypervolume, non_dominated, normalisation
+from evpowertrain.optimisation.pareto import non_dominated
 from evpowertrain.optimisation.problem import Bound
 from evpowertrain.optimisation.run import fingerprint, no_feasible_message, problem_for
 from evpowertrain.optimisation.study import load_study
@@ -136,36 +137,54 @@ def test_sigkill_then_resume_matches_an_uninterrupted_run(tmp_path):
     resumed = _evpt("optimise", str(study_file), "--out", str(cut), "--resume")
     assert resumed.wait(timeout=600) == 0
 
-    import pandas as pd
-
     a = pd.read_csv(whole / "fronts.csv")
     b = pd.read_csv(cut / "fronts.csv")
-    cols = ["energy_kwh_per_100km", "accel_0_100_s"]
     assert len(a) > 10
-    ideal, nadir = normalisation(np.vstack([a[cols].to_numpy(), b[cols].to_numpy()]))
-    hv_a = hypervolume(a[cols].to_numpy(), ideal, nadir)
-    hv_b = hypervolume(b[cols].to_numpy(), ideal, nadir)
-    assert abs(hv_b - hv_a) <= 0.005 * hv_a
     pd.testing.assert_frame_equal(a, b)  # the random stream is in the checkpoint: exact
+    # The history before the kill survives in the checkpoint: every generation once, in order,
+    # with the uninterrupted run's hypervolumes.
+    history_a = pd.read_csv(whole / "hypervolume.csv")
+    history_b = pd.read_csv(cut / "hypervolume.csv")
+    assert history_b["generation"].tolist() == list(range(1, 41))
+    pd.testing.assert_frame_equal(history_a, history_b)
+
+
+def _study_with_own_map(folder, map_file="maps/machine.json", kerb="1521.0", loss_factor=1.0):
+    """A study in `folder` whose vehicle (car.toml beside it) reads its central machine's map
+    from `map_file` (a copy of the packaged map, losses x `loss_factor`, in folder/maps)."""
+    import json
+    from importlib import resources
+
+    data = resources.files("evpowertrain") / "data"
+    raw = json.loads((data / "maps" / "leaf_80kw_pmsm.json").read_text())
+    raw["loss_w"] = [[w * loss_factor for w in row] for row in raw["loss_w"]]
+    raw["name"] = "a copy of the LEAF map"
+    (folder / "maps").mkdir(parents=True, exist_ok=True)
+    (folder / "maps" / "machine.json").write_text(json.dumps(raw))
+    text = (data / "leaf_baseline.toml").read_text()
+    for old, new in (
+        ('map_file = "leaf_80kw_pmsm.json"', f'map_file = "{map_file}"'),
+        ("kerb_mass_kg = 1521.0", f"kerb_mass_kg = {kerb}"),
+    ):
+        assert old in text
+        text = text.replace(old, new)
+    (folder / "car.toml").write_text(text)
+    study_text = 'name = "t"\nvehicle = "car.toml"\ntopologies = ["SM-SA"]\n'
+    (folder / "s.toml").write_text(study_text + 'objectives = ["energy", "accel"]\n')
+    study = load_study(folder / "s.toml")
+    assert study.base_vehicle.central_map.name == raw["name"]  # the copy, not the packaged map
+    return fingerprint(study, study.cases[0], "SM-SA")
 
 
 def test_fingerprint_follows_the_vehicle_contents_not_its_path(tmp_path):
-    from importlib import resources
-
-    from evpowertrain.model.vehicle import BASELINE
-
-    text = (resources.files("evpowertrain") / "data" / BASELINE).read_text()
-    (tmp_path / "car.toml").write_text(text.replace('map_file = "', 'map_file = "'))
-    study_text = 'name = "t"\nvehicle = "car.toml"\ntopologies = ["SM-SA"]\n'
-    study_text += 'objectives = ["energy", "accel"]\n'
-    (tmp_path / "s.toml").write_text(study_text)
-    study = load_study(tmp_path / "s.toml")
-    before = fingerprint(study, study.cases[0], "SM-SA")
-    (tmp_path / "car.toml").write_text(
-        text.replace("kerb_mass_kg = 1521.0", "kerb_mass_kg = 1600.0")
-    )
-    after = load_study(tmp_path / "s.toml")
-    assert fingerprint(after, after.cases[0], "SM-SA") != before
+    base = _study_with_own_map(tmp_path / "a")
+    # The same files in another folder, or the map named by its absolute path: the same run.
+    assert _study_with_own_map(tmp_path / "b") == base
+    absolute = (tmp_path / "c" / "maps" / "machine.json").as_posix()
+    assert _study_with_own_map(tmp_path / "c", map_file=absolute) == base
+    # Other contents of the vehicle file or of its map file: another run.
+    assert _study_with_own_map(tmp_path / "d", kerb="1600.0") != base
+    assert _study_with_own_map(tmp_path / "e", loss_factor=1.01) != base
 
 
 def test_checkpoint_names_are_safe_for_any_topology(tmp_path, study):

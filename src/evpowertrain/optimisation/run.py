@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from evpowertrain.evaluation import evaluate
+from evpowertrain.model.motor_map import MotorMap
 from evpowertrain.optimisation.design_space import DesignSpace
 from evpowertrain.optimisation.nsga2 import Progress, Result, check_checkpoint, optimise
 from evpowertrain.optimisation.objectives import METRICS, metric
@@ -70,12 +71,20 @@ def front_table(study: Study, case: Case, space: DesignSpace, x: np.ndarray) -> 
 
 def fingerprint(study: Study, case: Case, topo: str) -> str:
     """A digest of everything that shapes one optimisation run (for checkpoint matching): the
-    study's settings, the vehicle's contents (not its path), the cycles' traces, the case, the
-    topology and the package version."""
+    study's settings, the vehicle's contents and its machine maps' contents (not the paths of
+    their files), the cycles' traces, the case, the topology and the package version."""
     from evpowertrain._version import __version__
 
+    vehicle = study.vehicle_for(case)
     data = study.model_dump(exclude={"output", "description", "base_dir", "optima", "sweep"})
-    data["vehicle"] = study.vehicle_for(case).model_dump(exclude={"base_dir", "sources"})
+    data["vehicle"] = vehicle.model_dump(
+        exclude={
+            "base_dir": True,
+            "sources": True,
+            "machine": {"map_file"},
+            "in_wheel_machine": {"map_file"},
+        }
+    )
     data["case"] = case.model_dump()
     data["topology"] = topo
     data["version"] = __version__
@@ -83,7 +92,17 @@ def fingerprint(study: Study, case: Case, topo: str) -> str:
     for cycle in study.cycles.values():
         for trace in (cycle.time_s, cycle.speed_mps, cycle.grade):
             digest.update(np.ascontiguousarray(trace, dtype=float).tobytes())
+    for motor_map in (vehicle.central_map, vehicle.in_wheel_map):
+        _digest_map(digest, motor_map)
     return digest.hexdigest()[:16]
+
+
+def _digest_map(digest, motor_map: MotorMap) -> None:
+    """Add what the engine reads of a map to `digest` (its name and source text do not count)."""
+    scalars = (motor_map.rated_power_kw, motor_map.peak_torque_nm, motor_map.max_speed_rad_s)
+    digest.update(np.array(scalars, dtype=float).tobytes())
+    for grid in (motor_map.loss, motor_map.envelope_motoring, motor_map.envelope_generating):
+        digest.update(np.ascontiguousarray(grid, dtype=float).tobytes())
 
 
 def checkpoint_path(out: Path, case: Case, topo: str) -> Path:
