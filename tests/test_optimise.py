@@ -91,6 +91,79 @@ def test_no_feasible_design_reports_the_closest_violation(study):
     assert "range>=5000 by 0.9" in message  # a 35 kWh pack gets a few hundred km, not 5000
 
 
+TWO_CASES = """
+name = "two-cases"
+topologies = ["IWM-SA", "SM-SA"]
+objectives = ["energy", "accel"]
+seed = 4
+[[cases]]
+name = "unladen"
+[[cases]]
+name = "heavy"
+payload_kg = 300.0
+[algorithm]
+population = 12
+generations = 3
+"""
+
+
+def test_one_topology_and_case_is_that_part_of_the_whole_run(tmp_path, monkeypatch):
+    from evpowertrain.optimisation.run import optimise_topology, run_optimisations
+
+    (tmp_path / "s.toml").write_text(TWO_CASES)
+    study = load_study(tmp_path / "s.toml")
+    fronts, history, _ = run_optimisations(study, tmp_path / "all")
+    monkeypatch.chdir(tmp_path / "all")
+    before = sorted(p.name for p in (tmp_path / "all").rglob("*"))
+    for case in ("unladen", "heavy"):
+        run = optimise_topology(study, "iwm-sa", case)
+        assert (run.case, run.topology) == (case, "IWM-SA")
+        mine = (fronts["case"] == case) & (fronts["topology"] == "IWM-SA")
+        assert mine.sum() > 0
+        expected = fronts[mine].reset_index(drop=True)
+        pd.testing.assert_frame_equal(run.pareto, expected, check_dtype=False)
+        rows = history[(history["case"] == case) & (history["topology"] == "IWM-SA")]
+        pd.testing.assert_frame_equal(run.history, rows.reset_index(drop=True))
+    assert sorted(p.name for p in (tmp_path / "all").rglob("*")) == before  # wrote nothing
+    first = optimise_topology(study, "IWM-SA")  # no case: the study's first
+    assert first.case == "unladen"
+    pd.testing.assert_frame_equal(first.pareto, run_for(fronts, "unladen"), check_dtype=False)
+
+
+def run_for(fronts, case):
+    rows = fronts[(fronts["case"] == case) & (fronts["topology"] == "IWM-SA")]
+    return rows.reset_index(drop=True)
+
+
+def test_one_topology_with_other_settings_checkpoints_only_when_asked(tmp_path, study):
+    from evpowertrain.optimisation.run import optimise_topology
+
+    run = optimise_topology(
+        study, "IWM-SA", population=10, generations=2, seed=9, out=tmp_path / "out"
+    )
+    plain = optimise(problem_for(study, study.cases[0], "IWM-SA"), 10, 2, seed=9)
+    np.testing.assert_array_equal(run.result.f, plain.f)
+    assert run.history["generation"].tolist() == [1, 2]
+    assert run.history["evaluations"].iloc[0] == 10
+    (checkpoint,) = (tmp_path / "out" / "checkpoints").iterdir()
+    assert checkpoint.name == "unladen__IWM-SA.pkl"
+    with pytest.raises(EvptError) as info:
+        optimise_topology(study, "IWM-SA", "laden")
+    assert str(info.value) == ("case = 'laden' is not allowed: one of ['unladen', 'full_payload']")
+    with pytest.raises(EvptError, match="algorithm.population = 2 is not allowed"):
+        optimise_topology(study, "IWM-SA", population=2)
+
+
+def test_a_run_with_no_feasible_design_says_why_in_its_result(tmp_path):
+    from evpowertrain.optimisation.run import optimise_topology
+
+    (tmp_path / "s.toml").write_text(TWO_CASES + "[[constraints]]\nmetric = 'range'\nmin = 5000\n")
+    run = optimise_topology(load_study(tmp_path / "s.toml"), "IWM-SA")
+    assert len(run.pareto) == 0 and len(run.result.x) == 0
+    assert run.no_feasible.startswith("no feasible design; the closest (front_kw=")
+    assert "range>=5000 by 0.9" in run.no_feasible
+
+
 SMALL_STUDY = """
 name = "kill-test"
 topologies = ["IWM-SA"]

@@ -1,9 +1,10 @@
-"""Running a study: every payload case x every topology through NSGA-II, then the results a
-user reads (fronts.csv, hypervolume.csv, the constrained optima, figures, report.md).
+"""Running a study: one case and topology through NSGA-II (`optimise_topology`) or a dense
+grid (`sweep_topology`), and every payload case x every topology (`run_optimisations`), as
+the rows of the tables a user reads (fronts.csv, hypervolume.csv, sweep_front.csv).
 
-Per case and topology the optimiser checkpoints to `DIR/checkpoints/<case>__<topology>.pkl`;
-`resume=True` carries on from those files. Outputs are written from the fronts only, so the
-report and figures can be made again from the saved CSVs (`report.write_report`).
+Per case and topology the optimiser checkpoints to `DIR/checkpoints/<case>__<topology>.pkl`
+when given a folder; `resume=True` carries on from those files. Outputs are written from the
+Pareto sets only, so the report and figures can be made again from the saved CSVs.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import hashlib
 import json
 import re
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,7 @@ import pandas as pd
 
 from evpowertrain.evaluation import evaluate
 from evpowertrain.model.motor_map import MotorMap
+from evpowertrain.model.topology import topology as find_topology
 from evpowertrain.optimisation.design_space import DesignSpace
 from evpowertrain.optimisation.nsga2 import Progress, Result, check_checkpoint, optimise
 from evpowertrain.optimisation.objectives import METRICS, metric
@@ -30,7 +33,9 @@ from evpowertrain.optimisation.sweep import SweepResult, compare, sweep
 DESIGN_COLUMNS = ("front_kw", "front_ratio", "rear_kw", "rear_ratio", "battery_kwh")
 
 
-def problem_for(study: Study, case: Case, topo: str, extra: list[Bound] | None = None):
+def problem_for(
+    study: Study, case: Case, topo: str, extra: list[Bound] | None = None
+) -> SizingProblem:
     """The pymoo problem of one case and topology of `study` (with `extra` constraints)."""
     limits = [Bound(c.metric, c.min, c.max) for c in study.constraints] + list(extra or [])
     return SizingProblem(
@@ -125,6 +130,76 @@ def hv_scale(study: Study) -> tuple[np.ndarray | None, np.ndarray | None]:
     return np.minimum(ideal, nadir), np.maximum(ideal, nadir)
 
 
+@dataclass(frozen=True)
+class TopologyRun:
+    """NSGA-II over one case and topology of a study: its Pareto set as `fronts.csv` rows
+    (`pareto`: design variables, the `evaluate` table, `on_bound`), its hypervolume per
+    generation as `hypervolume.csv` rows (`history`), the optimiser's own result (`result`:
+    designs `x`, minimised objectives `f`) and, when no design is feasible, the message naming
+    the constraints the closest design still violates (`no_feasible`, else "")."""
+
+    case: str
+    topology: str
+    pareto: pd.DataFrame
+    history: pd.DataFrame
+    result: Result
+    no_feasible: str = ""
+
+
+def optimise_topology(
+    study: Study,
+    topology: str,
+    case: Case | str | None = None,
+    *,
+    population: int | None = None,
+    generations: int | None = None,
+    seed: int | None = None,
+    out: Path | None = None,
+    resume: bool = False,
+    on_generation: Callable[[Progress], None] | None = None,
+) -> TopologyRun:
+    """Run NSGA-II over one `topology` and `case` (a case or its name; None: the study's
+    first) of `study`, with the study's algorithm settings unless `population`, `generations`
+    or `seed` is given. Writes nothing unless `out` is given: then it checkpoints every
+    generation to `out/checkpoints/<case>__<topology>.pkl`, and with `resume` carries on from
+    that file."""
+    study = study.with_algorithm(population, generations, seed)
+    chosen = _case(study, case)
+    topo = find_topology(topology).name
+    ideal, nadir = hv_scale(study)
+    problem = problem_for(study, chosen, topo)
+    result = optimise(
+        problem,
+        study.algorithm.population,
+        study.algorithm.generations,
+        study.seed,
+        checkpoint=checkpoint_path(Path(out), chosen, topo) if out is not None else None,
+        resume=resume,
+        fingerprint=fingerprint(study, chosen, topo),
+        ideal=ideal,
+        nadir=nadir,
+        on_generation=on_generation,
+    )
+    history = pd.DataFrame([vars(p) for p in result.history])
+    history.insert(0, "topology", topo)
+    history.insert(0, "case", chosen.name)
+    return TopologyRun(
+        chosen.name,
+        topo,
+        front_table(study, chosen, problem.space, result.x),
+        history,
+        result,
+        no_feasible_message(problem, result) if len(result.x) == 0 else "",
+    )
+
+
+def _case(study: Study, case: Case | str | None) -> Case:
+    """A case of `study`: given, named, or (None) the first."""
+    if case is None:
+        return study.cases[0]
+    return study.case(case.name if isinstance(case, Case) else case)
+
+
 def run_optimisations(
     study: Study,
     out: Path,
@@ -132,47 +207,38 @@ def run_optimisations(
     resume: bool = False,
     on_generation: Callable[[str, str, Progress], None] | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, str]]:
-    """NSGA-II for every case x topology. Returns (fronts, history, no-feasible messages)."""
-    fronts, history, infeasible = [], [], {}
-    ideal, nadir = hv_scale(study)
+    """NSGA-II for every case x topology (`optimise_topology`), checkpointing under `out`.
+    Returns (Pareto sets, hypervolume history, no-feasible messages by "case topology")."""
     if resume:  # refuse a folder of another study before anything runs, not at its turn
         for case in study.cases:
             for topo in study.topologies:
                 check_checkpoint(checkpoint_path(out, case, topo), fingerprint(study, case, topo))
+    runs: list[TopologyRun] = []
     for case in study.cases:
         for topo in study.topologies:
-            problem = problem_for(study, case, topo)
-            result: Result = optimise(
-                problem,
-                study.algorithm.population,
-                study.algorithm.generations,
-                study.seed,
-                checkpoint=checkpoint_path(out, case, topo),
-                resume=resume,
-                fingerprint=fingerprint(study, case, topo),
-                ideal=ideal,
-                nadir=nadir,
-                on_generation=(lambda p, c=case.name, t=topo: on_generation(c, t, p))
-                if on_generation
-                else None,
+            report = _per_run(on_generation, case.name, topo)
+            runs.append(
+                optimise_topology(study, topo, case, out=out, resume=resume, on_generation=report)
             )
-            fronts.append(front_table(study, case, problem.space, result.x))
-            rows = pd.DataFrame([vars(p) for p in result.history])
-            rows.insert(0, "topology", topo)
-            rows.insert(0, "case", case.name)
-            history.append(rows)
-            if len(result.x) == 0:
-                infeasible[f"{case.name} {topo}"] = no_feasible_message(problem, result)
     return (
-        pd.concat(fronts, ignore_index=True),
-        pd.concat(history, ignore_index=True),
-        infeasible,
+        pd.concat([r.pareto for r in runs], ignore_index=True),
+        pd.concat([r.history for r in runs], ignore_index=True),
+        {f"{r.case} {r.topology}": r.no_feasible for r in runs if r.no_feasible},
     )
 
 
-def no_feasible_message(problem: SizingProblem, result: Result) -> str:
+def _per_run(
+    on_generation: Callable[[str, str, Progress], None] | None, case: str, topo: str
+) -> Callable[[Progress], None] | None:
+    """`on_generation` with the case and topology of one run bound, or None."""
+    if on_generation is None:
+        return None
+    return lambda progress: on_generation(case, topo, progress)
+
+
+def no_feasible_message(problem: SizingProblem, result: Result | SweepResult) -> str:
     """'no feasible design' with the constraints the closest design still violates."""
-    if result.closest_g is None:
+    if result.closest_x is None or result.closest_g is None:
         return "no feasible design"
     parts = [
         f"{label} by {g:.3g}"
@@ -185,6 +251,51 @@ def no_feasible_message(problem: SizingProblem, result: Result) -> str:
     return f"no feasible design; the closest ({x}) violates " + ", ".join(parts)
 
 
+@dataclass(frozen=True)
+class TopologySweep:
+    """The dense grid over one case and topology of a study: its Pareto set as
+    `sweep_front.csv` rows (the columns of `fronts.csv`; `pareto`), the grid's own result
+    (`result`: designs `x`, minimised objectives `f`, designs evaluated and feasible) and,
+    when no design of the grid is feasible, the message naming the constraints the closest
+    one still violates (`no_feasible`, else "")."""
+
+    case: str
+    topology: str
+    pareto: pd.DataFrame
+    result: SweepResult
+    no_feasible: str = ""
+
+
+def sweep_topology(
+    study: Study,
+    topology: str,
+    case: Case | str | None = None,
+    *,
+    points: int | None = None,
+    resolution: dict[str, float] | None = None,
+    on_batch: Callable[[int, int], None] | None = None,
+) -> TopologySweep:
+    """Evaluate every design of the full-factorial grid over one `topology` and `case` (a
+    case or its name; None: the study's first) of `study`: `points` per variable and steps by
+    variable in `resolution` (unit of the variable; default: the study's `[sweep]`). Writes
+    nothing. `on_batch(done, total)` is called after each batch of designs."""
+    chosen = _case(study, case)
+    topo = find_topology(topology).name
+    problem = problem_for(study, chosen, topo)
+    if points is None:  # for the variables without a resolution
+        points = study.sweep.points_for(topo)
+    if resolution is None:
+        resolution = study.sweep.resolution_for(topo)
+    result = sweep(problem, points, resolution, on_batch=on_batch)
+    return TopologySweep(
+        chosen.name,
+        topo,
+        front_table(study, chosen, problem.space, result.x),
+        result,
+        no_feasible_message(problem, result) if result.closest_x is not None else "",
+    )
+
+
 def run_sweep(
     study: Study,
     case: Case,
@@ -193,14 +304,10 @@ def run_sweep(
     resolution: dict[str, float] | None = None,
     on_batch: Callable[[int, int], None] | None = None,
 ) -> tuple[pd.DataFrame, SweepResult]:
-    """The dense grid of one case and topology as `fronts.csv`-style rows (`sweep_front.csv`)."""
-    problem = problem_for(study, case, topo)
-    if points is None:  # for the variables without a resolution
-        points = study.sweep.points_for(topo)
-    if resolution is None:
-        resolution = study.sweep.resolution_for(topo)
-    result = sweep(problem, points, resolution, on_batch=on_batch)
-    return front_table(study, case, problem.space, result.x), result
+    """`sweep_topology` as (Pareto set rows, grid result), in the argument order `evpt sweep`
+    calls it with."""
+    run = sweep_topology(study, topo, case, points=points, resolution=resolution, on_batch=on_batch)
+    return run.pareto, run.result
 
 
 def sweep_check(
@@ -217,12 +324,8 @@ def sweep_check(
     for case in (study.case(c) for c in cases):
         for topo in study.sweep.topologies:
             label = f"sweep {case.name} {topo}"
-            table, result = run_sweep(
-                study,
-                case,
-                topo,
-                on_batch=(lambda d, t, lb=label: on_batch(lb, d, t)) if on_batch else None,
-            )
+            swept = sweep_topology(study, topo, case, on_batch=_per_sweep(on_batch, label))
+            table, result = swept.pareto, swept.result
             tables.append(table)
             mine = fronts[(fronts["case"] == case.name) & (fronts["topology"] == topo)]
             f_front = objective_matrix(study, mine)
@@ -251,6 +354,15 @@ def sweep_check(
                 }
             )
     return pd.concat(tables, ignore_index=True), pd.DataFrame(rows)
+
+
+def _per_sweep(
+    on_batch: Callable[[str, int, int], None] | None, label: str
+) -> Callable[[int, int], None] | None:
+    """`on_batch` with the label of one sweep bound, or None."""
+    if on_batch is None:
+        return None
+    return lambda done, total: on_batch(label, done, total)
 
 
 def objective_matrix(study: Study, table: pd.DataFrame) -> np.ndarray:

@@ -289,6 +289,23 @@ class Study(_Model):
         """A copy with some top-level fields changed, validated again."""
         return study_from_dict({**self.model_dump(), **fields}, self.name)
 
+    def with_algorithm(
+        self,
+        population: int | None = None,
+        generations: int | None = None,
+        seed: int | None = None,
+    ) -> Study:
+        """A copy with the NSGA-II settings given changed (validated again); itself when none
+        is given."""
+        if population is None and generations is None and seed is None:
+            return self
+        algorithm = self.algorithm.model_dump()
+        if population is not None:
+            algorithm["population"] = population
+        if generations is not None:
+            algorithm["generations"] = generations
+        return self.with_changes(algorithm=algorithm, seed=self.seed if seed is None else seed)
+
 
 def study_names() -> list[str]:
     """Names of the packaged studies."""

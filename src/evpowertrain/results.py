@@ -1,0 +1,134 @@
+"""A study's results read back from the folder `run_study` wrote: the study itself, the Pareto
+sets of every case and topology, the hypervolume per generation, the constrained optima, the
+design guidelines and the reference sweeps, as tidy tables.
+
+    results = evpt.read_results("results/paper")
+    results.pareto                 # fronts.csv: one row per Pareto-optimal design
+    results.optima["table6"]       # one constrained optimum per case and topology
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from evpowertrain.errors import EvptError, invalid
+from evpowertrain.optimisation.study import Study, study_from_dict
+
+# The files of a results folder (their names are part of the output format).
+STUDY_FILE = "study.json"
+PARETO_FILE = "fronts.csv"
+HISTORY_FILE = "hypervolume.csv"
+GUIDELINES_FILE = "guidelines.csv"
+SWEEP_PARETO_FILE = "sweep_front.csv"
+SWEEP_CHECK_FILE = "sweep_check.csv"
+CONCLUSIONS_FILE = "conclusions.csv"
+NO_FEASIBLE_FILE = "no_feasible.json"
+REQUIRED_FILES = (STUDY_FILE, PARETO_FILE, HISTORY_FILE)
+
+# Columns of fronts.csv that hold text, empty where there is nothing to say.
+_TEXT_COLUMNS = ("on_bound", "infeasible_reason")
+_KEY_COLUMNS = {"case", "topology", "feasible", "on_bound"}
+
+
+@dataclass(frozen=True)
+class SavedResults:
+    """What a run of `study` left in `out`.
+
+    `pareto`: fronts.csv, each case and topology's Pareto-optimal designs (design variables,
+    energy kWh/100 km, 0-100 km/h s, cost USD, range km, mass kg, `on_bound`); `history`:
+    hypervolume.csv, one row per case, topology and generation; `optima`: one table per
+    optimum of the study (`<name>.csv`, by name); `guidelines`: guidelines.csv; `sweep_pareto`
+    and `sweep_check`: the reference sweeps' Pareto sets and the optimiser's hypervolume
+    against theirs (None when the study has no `[sweep]`); `conclusions`: the paper's claims
+    checked (None for other studies); `no_feasible`: {"case topology": why} for the runs that
+    found no feasible design."""
+
+    out: Path
+    study: Study
+    pareto: pd.DataFrame
+    history: pd.DataFrame
+    optima: dict[str, pd.DataFrame]
+    guidelines: pd.DataFrame
+    sweep_pareto: pd.DataFrame | None = None
+    sweep_check: pd.DataFrame | None = None
+    conclusions: pd.DataFrame | None = None
+    no_feasible: dict[str, str] = field(default_factory=dict)
+
+
+def read_results(out: str | Path) -> SavedResults:
+    """Read the results folder `out` written by `run_study` (or `evpt optimise`, `evpt study`).
+
+    A folder without study.json, fronts.csv and hypervolume.csv is not a results folder; one
+    whose report tables are missing needs them written again (`evpt report OUT`)."""
+    out = Path(out)
+    if not all((out / name).is_file() for name in REQUIRED_FILES):
+        raise EvptError(  # the whole path, which `invalid` would shorten
+            f"results folder = '{out}' is not allowed: "
+            f"a folder written by evpt optimise ({', '.join(REQUIRED_FILES)})"
+        )
+    try:
+        study = study_from_dict(json.loads((out / STUDY_FILE).read_text()), STUDY_FILE)
+        pareto = _designs(out / PARETO_FILE)
+        history = pd.read_csv(out / HISTORY_FILE)
+    except (json.JSONDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise _unreadable(out, exc) from None
+    report = [f"{o.name}.csv" for o in study.optima] + [GUIDELINES_FILE]
+    if study.sweep.topologies:
+        report += [SWEEP_PARETO_FILE, SWEEP_CHECK_FILE]
+    missing = [name for name in report if not (out / name).is_file()]
+    if missing:
+        raise EvptError(
+            f"results folder {out}: {', '.join(missing)} missing; "
+            f"write the report again with `evpt report {out}`"
+        )
+    try:
+        optima = {o.name: pd.read_csv(out / f"{o.name}.csv") for o in study.optima}
+        guidelines = pd.read_csv(out / GUIDELINES_FILE)
+        sweep_pareto = _designs(out / SWEEP_PARETO_FILE) if study.sweep.topologies else None
+        sweep_check = _optional_csv(out / SWEEP_CHECK_FILE)
+        conclusions = _optional_csv(out / CONCLUSIONS_FILE)
+        notes_path = out / NO_FEASIBLE_FILE
+        no_feasible = json.loads(notes_path.read_text()) if notes_path.is_file() else {}
+    except (json.JSONDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise _unreadable(out, exc) from None
+    missing_columns = _KEY_COLUMNS - set(pareto.columns)
+    if missing_columns:
+        raise invalid(
+            f"{out}/{PARETO_FILE} columns",
+            sorted(pareto.columns),
+            f"also {sorted(missing_columns)}",
+        )
+    return SavedResults(
+        out,
+        study,
+        pareto,
+        history,
+        optima,
+        guidelines,
+        sweep_pareto,
+        sweep_check,
+        conclusions,
+        {str(k): str(v) for k, v in no_feasible.items()},
+    )
+
+
+def _unreadable(out: Path, exc: Exception) -> EvptError:
+    reason = " ".join(str(exc).split())
+    return EvptError(f"results folder {out}: cannot read its results ({reason})")
+
+
+def _designs(path: Path) -> pd.DataFrame:
+    """A table of designs (fronts.csv, sweep_front.csv), its text columns "" where empty."""
+    table = pd.read_csv(path, dtype={c: str for c in _TEXT_COLUMNS})
+    for column in _TEXT_COLUMNS:
+        if column in table:
+            table[column] = table[column].fillna("")
+    return table
+
+
+def _optional_csv(path: Path) -> pd.DataFrame | None:
+    return pd.read_csv(path) if path.is_file() else None
