@@ -166,7 +166,7 @@ def metrics_table(vehicle, batch, inputs, main, ranged, accel_s, accel_status, r
     table["feasible"] = ok & range_ok & (accel_status == engine.OK)
     table["violation"] = np.maximum(main.column("violation"), ranged.column("violation"))
     reasons = [""] * len(batch)
-    for i in np.flatnonzero(~table["feasible"].to_numpy()):
+    for i in np.flatnonzero(~table["feasible"].to_numpy()).tolist():
         parts = (
             failure_reason(main, i),
             failure_reason(ranged, i) if ranged is not main else "",

@@ -114,8 +114,8 @@ class DesignBatch:
         _check(self.cells_series, np.ones(n, bool), "cells_series", 1, 10_000, "cells")
         fractional = self.cells_series != np.round(self.cells_series)
         if fractional.any():
-            i = int(np.argmax(fractional))
-            raise invalid(f"cells_series[{i}]", float(self.cells_series[i]), "a whole number")
+            row = int(np.argmax(fractional))
+            raise invalid(f"cells_series[{row}]", float(self.cells_series[row]), "a whole number")
         _check(self.cells_parallel, np.ones(n, bool), "cells_parallel", 0.01, 1000, "cells")
         if np.any(self.drive.sum(axis=1) == 0):
             raise EvptError("drive: every design needs at least one driven axle")
@@ -164,11 +164,11 @@ class DesignBatch:
         ratios (needed on central axles), cells in series and parallel. Values given for
         undriven axles, and ratios for in-wheel axles, are ignored."""
         topo = topology(topo)
-        for name, drive, ratio in (
+        for name, axle_drive, ratio in (
             ("front_ratio", topo.front, front_ratio),
             ("rear_ratio", topo.rear, rear_ratio),
         ):
-            if drive == AxleDrive.CENTRAL and ratio is None:
+            if axle_drive == AxleDrive.CENTRAL and ratio is None:
                 raise invalid(
                     name,
                     None,
@@ -194,9 +194,11 @@ class DesignBatch:
 
     def design(self, i: int) -> Design:
         """Design `i` as a `Design`."""
-        topo = (
-            topology(self.names[i]) if self.names[i] else Topology(*map(AxleDrive, self.drive[i]))
-        )
+        if self.names[i]:
+            topo = topology(self.names[i])
+        else:
+            front, rear = (AxleDrive(int(d)) for d in self.drive[i])
+            topo = Topology(front, rear)
         sizes = [
             AxleSize(float(self.machine_kw[i, a]), float(self.gear_ratio[i, a]))
             if self.drive[i, a] != AxleDrive.NONE
@@ -262,7 +264,7 @@ def default_design(
     topo = topology(topo)
     cs = vehicle.case_study
     per_machine = (cs.machine_kw if total_kw is None else total_kw) / topo.machines
-    sizes = []
+    sizes: list[AxleSize | None] = []
     for axle, drive, kw, ratio in (
         ("front", topo.front, front_kw, front_ratio),
         ("rear", topo.rear, rear_kw, rear_ratio),

@@ -86,8 +86,8 @@ def topology(name: str | Topology) -> Topology:
             if word not in _AXLE_WORDS:
                 raise unknown_name("axle drive", word, _AXLE_WORDS)
             axles.append(_AXLE_WORDS[word])
-        for preset in PRESETS.values():
-            if preset.axles == tuple(axles):
-                return preset
+        for known in PRESETS.values():
+            if known.axles == tuple(axles):
+                return known
         return Topology(axles[0], axles[1])
     raise unknown_name("topology", name, [*PRESETS, "FRONT/REAR (e.g. none/central)"])

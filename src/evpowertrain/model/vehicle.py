@@ -278,6 +278,7 @@ def _model_at(root: type[BaseModel], parts: list[str]) -> type[BaseModel] | None
     for part in parts:
         field = model.model_fields.get(part) if model else None
         annotation = field.annotation if field else None
-        is_model = isinstance(annotation, type) and issubclass(annotation, BaseModel)
-        model = annotation if is_model else None
+        model = None
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            model = annotation
     return model

@@ -149,13 +149,13 @@ def design_space(
                 f"{field}.{name} is not a variable of {topo.name} (battery = {battery!r}); "
                 f"its variables: {', '.join(by_name)}"
             )
-        lo, hi = pair
-        if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
-            raise invalid(f"{field}.{name}", [lo, hi], "[lower, upper] with lower < upper")
-        if lo <= 0:
-            raise invalid(f"{field}.{name}", [lo, hi], "a lower bound above 0")
+        lower, upper = pair
+        if not (np.isfinite(lower) and np.isfinite(upper) and lower < upper):
+            raise invalid(f"{field}.{name}", [lower, upper], "[lower, upper] with lower < upper")
+        if lower <= 0:
+            raise invalid(f"{field}.{name}", [lower, upper], "a lower bound above 0")
         by_name[name] = Variable(
-            name, float(lo), float(hi), by_name[name].unit, by_name[name].integer
+            name, float(lower), float(upper), by_name[name].unit, by_name[name].integer
         )
     space = DesignSpace(topo, tuple(by_name.values()), battery, cs.cells_series, cell_kwh)
     space.to_batch(np.vstack([space.lower, space.upper]))  # the corners must be valid designs

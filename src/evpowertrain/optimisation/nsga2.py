@@ -118,7 +118,7 @@ def optimise(
             front_size=len(state.front_f),
             hypervolume=(
                 hypervolume(state.front_f, state.ideal, state.nadir)
-                if state.ideal is not None
+                if state.ideal is not None and state.nadir is not None
                 else 0.0
             ),
         )
@@ -153,7 +153,7 @@ def _absorb(state: RunState, pop) -> None:
 
 def _feasible(g: np.ndarray) -> np.ndarray:
     """Rows of constraint values that meet every constraint (g <= 0)."""
-    return (g <= 0.0).all(axis=1)
+    return np.asarray((g <= 0.0).all(axis=1))
 
 
 def _save(path: Path, state: RunState) -> None:

@@ -52,14 +52,15 @@ def grid_axes(
     apart (in the variable's unit: kW, kWh, cells; ratio has none) from the lower bound, with
     the upper bound always included. Whole-number variables (cells) get whole numbers."""
     resolution = dict(resolution or {})
-    for name, step in resolution.items():
+    for name, given in resolution.items():
         if name not in space.names:
             raise invalid("resolution", name, f"a design variable: {', '.join(space.names)}")
-        if isinstance(step, bool) or not isinstance(step, int | float | np.number):
-            raise invalid(f"resolution.{name}", step, "a step above 0")
-        if not (math.isfinite(step) and step > 0):
-            raise invalid(f"resolution.{name}", step, "a step above 0")
+        if isinstance(given, bool) or not isinstance(given, int | float | np.number):
+            raise invalid(f"resolution.{name}", given, "a step above 0")
+        if not (math.isfinite(given) and given > 0):
+            raise invalid(f"resolution.{name}", given, "a step above 0")
     by_points = [n for n in space.names if n not in resolution]
+    points_each = 0  # values of each variable without a resolution
     if by_points:
         if points is None:
             raise invalid(
@@ -67,10 +68,11 @@ def grid_axes(
             )
         if isinstance(points, bool) or not isinstance(points, int | np.integer) or points < 2:
             raise invalid("points", points, "a whole number >= 2")
+        points_each = int(points)
     axes = []
     for v in space.variables:
         step = float(resolution[v.name]) if v.name in resolution else None
-        count = int(points) if step is None else math.floor((v.upper - v.lower) / step) + 2
+        count = points_each if step is None else math.floor((v.upper - v.lower) / step) + 2
         if count > MAX_GRID:
             raise _too_large(count, space, f"{v.name} alone has {count:,} values")
         axes.append(_axis(v.lower, v.upper, v.integer, step, count))
@@ -82,6 +84,7 @@ def grid_axes(
 
 
 def _axis(lower: float, upper: float, integer: bool, step: float | None, count: int) -> np.ndarray:
+    values: np.ndarray
     if step is None:
         values = np.linspace(lower, upper, count)
     else:
