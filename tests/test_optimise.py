@@ -9,11 +9,12 @@ import sys
 import time
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from evpowertrain.errors import EvptError
 from evpowertrain.optimisation.nsga2 import optimise
-from evpowertrain.optimisation.pareto import hypervolume, non_dominated, normalisation
+from evpowertrain.optimisation.pareto import non_dominated
 from evpowertrain.optimisation.problem import Bound
 from evpowertrain.optimisation.run import fingerprint, no_feasible_message, problem_for
 from evpowertrain.optimisation.study import load_study
@@ -90,6 +91,79 @@ def test_no_feasible_design_reports_the_closest_violation(study):
     assert "range>=5000 by 0.9" in message  # a 35 kWh pack gets a few hundred km, not 5000
 
 
+TWO_CASES = """
+name = "two-cases"
+topologies = ["IWM-SA", "SM-SA"]
+objectives = ["energy", "accel"]
+seed = 4
+[[cases]]
+name = "unladen"
+[[cases]]
+name = "heavy"
+payload_kg = 300.0
+[algorithm]
+population = 12
+generations = 3
+"""
+
+
+def test_one_topology_and_case_is_that_part_of_the_whole_run(tmp_path, monkeypatch):
+    from evpowertrain.optimisation.run import optimise_topology, run_optimisations
+
+    (tmp_path / "s.toml").write_text(TWO_CASES)
+    study = load_study(tmp_path / "s.toml")
+    fronts, history, _ = run_optimisations(study, tmp_path / "all")
+    monkeypatch.chdir(tmp_path / "all")
+    before = sorted(p.name for p in (tmp_path / "all").rglob("*"))
+    for case in ("unladen", "heavy"):
+        run = optimise_topology(study, "iwm-sa", case)
+        assert (run.case, run.topology) == (case, "IWM-SA")
+        mine = (fronts["case"] == case) & (fronts["topology"] == "IWM-SA")
+        assert mine.sum() > 0
+        expected = fronts[mine].reset_index(drop=True)
+        pd.testing.assert_frame_equal(run.pareto, expected, check_dtype=False)
+        rows = history[(history["case"] == case) & (history["topology"] == "IWM-SA")]
+        pd.testing.assert_frame_equal(run.history, rows.reset_index(drop=True))
+    assert sorted(p.name for p in (tmp_path / "all").rglob("*")) == before  # wrote nothing
+    first = optimise_topology(study, "IWM-SA")  # no case: the study's first
+    assert first.case == "unladen"
+    pd.testing.assert_frame_equal(first.pareto, run_for(fronts, "unladen"), check_dtype=False)
+
+
+def run_for(fronts, case):
+    rows = fronts[(fronts["case"] == case) & (fronts["topology"] == "IWM-SA")]
+    return rows.reset_index(drop=True)
+
+
+def test_one_topology_with_other_settings_checkpoints_only_when_asked(tmp_path, study):
+    from evpowertrain.optimisation.run import optimise_topology
+
+    run = optimise_topology(
+        study, "IWM-SA", population=10, generations=2, seed=9, out=tmp_path / "out"
+    )
+    plain = optimise(problem_for(study, study.cases[0], "IWM-SA"), 10, 2, seed=9)
+    np.testing.assert_array_equal(run.result.f, plain.f)
+    assert run.history["generation"].tolist() == [1, 2]
+    assert run.history["evaluations"].iloc[0] == 10
+    (checkpoint,) = (tmp_path / "out" / "checkpoints").iterdir()
+    assert checkpoint.name == "unladen__IWM-SA.pkl"
+    with pytest.raises(EvptError) as info:
+        optimise_topology(study, "IWM-SA", "laden")
+    assert str(info.value) == ("case = 'laden' is not allowed: one of ['unladen', 'full_payload']")
+    with pytest.raises(EvptError, match="algorithm.population = 2 is not allowed"):
+        optimise_topology(study, "IWM-SA", population=2)
+
+
+def test_a_run_with_no_feasible_design_says_why_in_its_result(tmp_path):
+    from evpowertrain.optimisation.run import optimise_topology
+
+    (tmp_path / "s.toml").write_text(TWO_CASES + "[[constraints]]\nmetric = 'range'\nmin = 5000\n")
+    run = optimise_topology(load_study(tmp_path / "s.toml"), "IWM-SA")
+    assert len(run.pareto) == 0 and len(run.result.x) == 0
+    assert run.no_feasible.startswith("no feasible design; the closest (front_kw=")
+    assert "range>=5000 by 0.9" in run.no_feasible
+
+
 SMALL_STUDY = """
 name = "kill-test"
 topologies = ["IWM-SA"]
@@ -136,36 +210,54 @@ def test_sigkill_then_resume_matches_an_uninterrupted_run(tmp_path):
     resumed = _evpt("optimise", str(study_file), "--out", str(cut), "--resume")
     assert resumed.wait(timeout=600) == 0
 
-    import pandas as pd
-
     a = pd.read_csv(whole / "fronts.csv")
     b = pd.read_csv(cut / "fronts.csv")
-    cols = ["energy_kwh_per_100km", "accel_0_100_s"]
     assert len(a) > 10
-    ideal, nadir = normalisation(np.vstack([a[cols].to_numpy(), b[cols].to_numpy()]))
-    hv_a = hypervolume(a[cols].to_numpy(), ideal, nadir)
-    hv_b = hypervolume(b[cols].to_numpy(), ideal, nadir)
-    assert abs(hv_b - hv_a) <= 0.005 * hv_a
     pd.testing.assert_frame_equal(a, b)  # the random stream is in the checkpoint: exact
+    # The history before the kill survives in the checkpoint: every generation once, in order,
+    # with the uninterrupted run's hypervolumes.
+    history_a = pd.read_csv(whole / "hypervolume.csv")
+    history_b = pd.read_csv(cut / "hypervolume.csv")
+    assert history_b["generation"].tolist() == list(range(1, 41))
+    pd.testing.assert_frame_equal(history_a, history_b)
+
+
+def _study_with_own_map(folder, map_file="maps/machine.json", kerb="1521.0", loss_factor=1.0):
+    """A study in `folder` whose vehicle (car.toml beside it) reads its central machine's map
+    from `map_file` (a copy of the packaged map, losses x `loss_factor`, in folder/maps)."""
+    import json
+    from importlib import resources
+
+    data = resources.files("evpowertrain") / "data"
+    raw = json.loads((data / "maps" / "leaf_80kw_pmsm.json").read_text())
+    raw["loss_w"] = [[w * loss_factor for w in row] for row in raw["loss_w"]]
+    raw["name"] = "a copy of the LEAF map"
+    (folder / "maps").mkdir(parents=True, exist_ok=True)
+    (folder / "maps" / "machine.json").write_text(json.dumps(raw))
+    text = (data / "leaf_baseline.toml").read_text()
+    for old, new in (
+        ('map_file = "leaf_80kw_pmsm.json"', f'map_file = "{map_file}"'),
+        ("kerb_mass_kg = 1521.0", f"kerb_mass_kg = {kerb}"),
+    ):
+        assert old in text
+        text = text.replace(old, new)
+    (folder / "car.toml").write_text(text)
+    study_text = 'name = "t"\nvehicle = "car.toml"\ntopologies = ["SM-SA"]\n'
+    (folder / "s.toml").write_text(study_text + 'objectives = ["energy", "accel"]\n')
+    study = load_study(folder / "s.toml")
+    assert study.base_vehicle.central_map.name == raw["name"]  # the copy, not the packaged map
+    return fingerprint(study, study.cases[0], "SM-SA")
 
 
 def test_fingerprint_follows_the_vehicle_contents_not_its_path(tmp_path):
-    from importlib import resources
-
-    from evpowertrain.model.vehicle import BASELINE
-
-    text = (resources.files("evpowertrain") / "data" / BASELINE).read_text()
-    (tmp_path / "car.toml").write_text(text.replace('map_file = "', 'map_file = "'))
-    study_text = 'name = "t"\nvehicle = "car.toml"\ntopologies = ["SM-SA"]\n'
-    study_text += 'objectives = ["energy", "accel"]\n'
-    (tmp_path / "s.toml").write_text(study_text)
-    study = load_study(tmp_path / "s.toml")
-    before = fingerprint(study, study.cases[0], "SM-SA")
-    (tmp_path / "car.toml").write_text(
-        text.replace("kerb_mass_kg = 1521.0", "kerb_mass_kg = 1600.0")
-    )
-    after = load_study(tmp_path / "s.toml")
-    assert fingerprint(after, after.cases[0], "SM-SA") != before
+    base = _study_with_own_map(tmp_path / "a")
+    # The same files in another folder, or the map named by its absolute path: the same run.
+    assert _study_with_own_map(tmp_path / "b") == base
+    absolute = (tmp_path / "c" / "maps" / "machine.json").as_posix()
+    assert _study_with_own_map(tmp_path / "c", map_file=absolute) == base
+    # Other contents of the vehicle file or of its map file: another run.
+    assert _study_with_own_map(tmp_path / "d", kerb="1600.0") != base
+    assert _study_with_own_map(tmp_path / "e", loss_factor=1.01) != base
 
 
 def test_checkpoint_names_are_safe_for_any_topology(tmp_path, study):
