@@ -195,11 +195,8 @@ def optimise(
 ) -> None:
     """Optimise every topology and case of a study: Pareto fronts, optima, figures, report."""
     from evpowertrain.optimisation.study import load_study
-    from evpowertrain.workflow import with_algorithm
 
-    study = with_algorithm(
-        load_study(study_file), population=population, generations=generations, seed=seed
-    )
+    study = load_study(study_file).with_algorithm(population, generations, seed)
     _run_study(study, out, resume)
 
 

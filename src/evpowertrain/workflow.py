@@ -18,12 +18,10 @@ from evpowertrain.model.topology import topology as find_topology
 from evpowertrain.optimisation.nsga2 import Progress
 from evpowertrain.optimisation.run import (
     hv_scale,
-    no_feasible_message,
     objective_matrix,
-    problem_for,
     run_optimisations,
-    run_sweep,
     sweep_check,
+    sweep_topology,
 )
 from evpowertrain.optimisation.study import Case, Study, study_from_dict
 from evpowertrain.optimisation.sweep import SweepResult, compare, grid_axes, grid_size
@@ -114,26 +112,6 @@ def report_from(out: Path) -> list[Path]:
     notes_path = out / "no_feasible.json"
     notes = json.loads(notes_path.read_text()) if notes_path.is_file() else None
     return write_report(out, study, fronts, history, sweep_check=check, no_feasible=notes)
-
-
-def with_algorithm(
-    study: Study,
-    *,
-    population: int | None = None,
-    generations: int | None = None,
-    seed: int | None = None,
-) -> Study:
-    """`study` with the NSGA-II population, generations and seed that are given changed (the
-    rest kept), validated again."""
-    algorithm = study.algorithm.model_dump()
-    if population is not None:
-        algorithm["population"] = population
-    if generations is not None:
-        algorithm["generations"] = generations
-    changes: dict[str, object] = {"algorithm": algorithm}
-    if seed is not None:
-        changes["seed"] = seed
-    return study.with_changes(**changes)
 
 
 def study_topology(study: Study, name: str, field: str = "topology") -> str:
@@ -236,15 +214,17 @@ def sweep_study(
         if {"case", "topology"} <= set(old.columns):
             kept = old[(old["case"] != case.name) | (old["topology"] != topo)]
     plan.out.mkdir(parents=True, exist_ok=True)
-    front, result = run_sweep(study, case, topo, plan.points, plan.resolution, on_batch=on_batch)
+    swept = sweep_topology(
+        study, topo, case, points=plan.points, resolution=plan.resolution, on_batch=on_batch
+    )
+    front, result = swept.pareto, swept.result
     rows = pd.concat([kept, front], ignore_index=True) if kept is not None and len(kept) else front
     atomic.write_csv(path, rows, float_format="%.10g")
     no_feasible = None
-    if result.closest_x is not None:
-        problem = problem_for(study, case, topo)
-        # no_feasible_message reads only closest_x and closest_g, which a SweepResult has too.
-        message = no_feasible_message(problem, result)  # type: ignore[arg-type]
-        no_feasible = message.replace("no feasible design", "no feasible design on the grid", 1)
+    if swept.no_feasible:
+        no_feasible = swept.no_feasible.replace(
+            "no feasible design", "no feasible design on the grid", 1
+        )
     comparison = None
     fronts_path = plan.out / "fronts.csv"
     if fronts_path.is_file() and len(result.f):

@@ -296,20 +296,6 @@ def sweep_topology(
     )
 
 
-def run_sweep(
-    study: Study,
-    case: Case,
-    topo: str,
-    points: int | None = None,
-    resolution: dict[str, float] | None = None,
-    on_batch: Callable[[int, int], None] | None = None,
-) -> tuple[pd.DataFrame, SweepResult]:
-    """`sweep_topology` as (Pareto set rows, grid result), in the argument order `evpt sweep`
-    calls it with."""
-    run = sweep_topology(study, topo, case, points=points, resolution=resolution, on_batch=on_batch)
-    return run.pareto, run.result
-
-
 def sweep_check(
     study: Study,
     fronts: pd.DataFrame,
