@@ -1,7 +1,8 @@
-"""Every conclusion of the paper that `studies.paper.conclusions` checks can come out both
-ways (no check that cannot fail): on small hand-made fronts where all of them hold, and after
-an edit of a few designs that contradicts one. The tables and guidelines are built as
-`report.write_report` builds them, with the real case-study rows."""
+"""Every conclusion of the paper that `studies.paper.claims.conclusions` checks can come out
+both ways (no check that cannot fail): on small hand-made fronts where all of them hold, and
+after an edit of a few designs that contradicts one. The tables and guidelines are built as
+`report.write_report` builds them (`report.study_tables`), with the real case-study rows. A
+claim whose inputs are missing cannot be checked; any other error propagates."""
 
 from __future__ import annotations
 
@@ -9,8 +10,10 @@ import pandas as pd
 import pytest
 
 from evpowertrain.optimisation.study import load_study
-from evpowertrain.reporting import report
+from evpowertrain.reporting import optima, report
 from evpowertrain.studies import paper
+from evpowertrain.studies.paper.claims import CLAIMS, conclusions
+from evpowertrain.studies.paper.reference import PAPER_TOPOLOGIES
 
 NAN = float("nan")
 COLUMNS = (
@@ -129,24 +132,18 @@ def edited(
     return fronts, case_study
 
 
+def inputs(fronts: pd.DataFrame, case_study: pd.DataFrame, study):
+    """The fronts, optimum tables and guidelines the paper's checks read, built from `fronts`
+    as `report.write_report` builds them, with `case_study` (`optima.case_study_table`)."""
+    fronts = optima.tidy_fronts(fronts)
+    tables, guidelines = report.study_tables(study, fronts, case_study, paper.REPORT)
+    return fronts, tables, guidelines
+
+
 def conclusions_of(fronts: pd.DataFrame, case_study: pd.DataFrame, study) -> pd.DataFrame:
-    """`paper.conclusions` indexed by id, on tables and guidelines built from `fronts` as
-    `report.write_report` builds them, with `case_study` (`report.case_study_table`)."""
-    fronts = report.tidy_fronts(fronts)
-    cases = [c.name for c in study.cases]
-    tables = {}
-    for optimum in study.optima:
-        table = report.optimum_table(
-            fronts, optimum, study.range_cycle, cases=cases, topologies=study.topologies
-        )
-        table = report.with_case_study(table, case_study, optimum, study.range_cycle)
-        tables[optimum.name] = paper.with_paper(table, optimum.name)
-    guidelines = pd.concat(
-        [report.guideline_table(fronts, study.objectives, c, study.range_cycle) for c in cases],
-        ignore_index=True,
-    )
-    guidelines = paper.with_paper_guidelines(guidelines)
-    return paper.conclusions(fronts, tables, guidelines).set_index("id")
+    """The paper's conclusions (`paper.REPORT.checks`) indexed by id, on `inputs`."""
+    assert paper.REPORT.checks is conclusions
+    return conclusions(*inputs(fronts, case_study, study)).set_index("id")
 
 
 @pytest.fixture(scope="module")
@@ -157,7 +154,7 @@ def study():
 @pytest.fixture(scope="module")
 def case_study(study):
     """The case-study vehicle evaluated by the real model, once for the module."""
-    return report.case_study_table(study)
+    return optima.case_study_table(study)
 
 
 @pytest.fixture(scope="module")
@@ -191,12 +188,12 @@ def test_the_scenarios_rest_on_the_case_study_as_the_model_evaluates_it(case_stu
 
 
 def test_every_claim_appears_once(baseline):
-    assert list(baseline.index) == list(paper.CLAIMS)
+    assert list(baseline.index) == list(CLAIMS)
     assert baseline.index.is_unique
     assert baseline["holds"].map(type).eq(bool).all()
 
 
-@pytest.mark.parametrize("claim", list(paper.CLAIMS))
+@pytest.mark.parametrize("claim", list(CLAIMS))
 def test_claim_holds_on_the_baseline(baseline, claim):
     row = baseline.loc[claim]
     assert row["holds"], row["ours"]
@@ -433,7 +430,7 @@ def test_an_edit_decides_the_claim(check, edits, expected):
 
 def test_every_claim_is_shown_to_fail():
     failing = {c for p in SCENARIOS for c, holds in p.values[1].items() if not holds}
-    assert failing == set(paper.CLAIMS)
+    assert failing == set(CLAIMS)
 
 
 # ---- missing inputs ----
@@ -452,7 +449,7 @@ NEEDS_TABLES = [
     "dm_da_improves_on_sm_sa",
     "iwm_sa_vs_sm_sa",
 ]
-NO_FULL_PAYLOAD = {f"full_payload/{t}": None for t in paper.PAPER_TOPOLOGIES}
+NO_FULL_PAYLOAD = {f"full_payload/{t}": None for t in PAPER_TOPOLOGIES}
 
 
 MISSING = [
@@ -520,7 +517,7 @@ MISSING = [
 @pytest.mark.parametrize(("edits", "unchecked", "does_not_hold"), MISSING)
 def test_a_claim_without_its_inputs_does_not_hold(check, edits, unchecked, does_not_hold):
     checks = check(edits)
-    assert list(checks.index) == list(paper.CLAIMS)
+    assert list(checks.index) == list(CLAIMS)
     for claim in unchecked:
         row = checks.loc[claim]
         assert not row["holds"], claim

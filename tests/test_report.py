@@ -6,9 +6,10 @@ import pandas as pd
 import pytest
 
 from evpowertrain.optimisation.study import Constraint, Optimum, load_study
-from evpowertrain.reporting import report
+from evpowertrain.reporting import guidelines, optima, report
 from evpowertrain.reporting.front_figures import benchmarks, front_2d, pairs
 from evpowertrain.studies import paper
+from evpowertrain.studies.paper import claims, reference
 
 TABLE6 = Optimum(
     name="table6", minimise="energy", constraints=[Constraint(metric="accel", max=9.9)]
@@ -64,7 +65,7 @@ def test_optimum_picks_least_energy_within_the_accel_cap():
         ],
         ignore_index=True,
     )
-    table = report.optimum_table(fronts, TABLE6)
+    table = optima.optimum_table(fronts, TABLE6)
     row = table.iloc[0]
     assert bool(row["found"]) and row["reason"] == ""
     assert row["energy_kwh_per_100km"] == 16.2 and row["accel_0_100_s"] == 9.8
@@ -74,7 +75,7 @@ def test_optimum_picks_least_energy_within_the_accel_cap():
 
 def test_optimum_not_found_when_no_design_meets_the_cap():
     fronts = designs("SM-SA", [10.5, 11.0], [16.0, 15.9], 9000.0)
-    table = report.optimum_table(fronts, TABLE6, topologies=["SM-SA", "IWM-DA"]).set_index(
+    table = optima.optimum_table(fronts, TABLE6, topologies=["SM-SA", "IWM-DA"]).set_index(
         "topology"
     )
     assert not table.loc["SM-SA", "found"]
@@ -88,7 +89,7 @@ def test_optimum_total_power_and_bound_flag():
     fronts = designs(
         "IWM-DA", 9.0, 16.0, 9800.0, front_kw=29.0, rear_kw=17.0, on_bound="rear_kw=min"
     )
-    row = report.optimum_table(fronts, TABLE6).iloc[0]
+    row = optima.optimum_table(fronts, TABLE6).iloc[0]
     assert row["total_kw"] == pytest.approx(2 * 29 + 2 * 17)
     assert row["on_bound"] == "rear_kw=min"
 
@@ -96,8 +97,8 @@ def test_optimum_total_power_and_bound_flag():
 def test_optimum_reads_fronts_back_from_csv(tmp_path):
     fronts = pd.concat([curve("SM-SA", 16.4, 8700), curve("IWM-SA", 16.0, 8900)])
     fronts.to_csv(tmp_path / "fronts.csv", index=False)
-    again = report.optimum_table(pd.read_csv(tmp_path / "fronts.csv"), TABLE7)
-    pd.testing.assert_frame_equal(again, report.optimum_table(fronts, TABLE7), check_dtype=False)
+    again = optima.optimum_table(pd.read_csv(tmp_path / "fronts.csv"), TABLE7)
+    pd.testing.assert_frame_equal(again, optima.optimum_table(fronts, TABLE7), check_dtype=False)
     assert (again["on_bound"] == "").all()
 
 
@@ -106,7 +107,7 @@ def test_optimum_reads_fronts_back_from_csv(tmp_path):
 
 def test_guidelines_rank_a_dominating_topology_first_with_margins():
     fronts = pd.concat([curve("IWM-SA", 15.0, 8000), curve("DM-DA", 16.0, 9000)])
-    g = report.guideline_table(fronts, ["energy", "accel", "cost"], "unladen").set_index(
+    g = guidelines.guideline_table(fronts, ["energy", "accel", "cost"], "unladen").set_index(
         "objectives"
     )
     assert list(g.index) == [
@@ -140,7 +141,7 @@ def test_guidelines_pair_is_the_2d_hypervolume_on_the_union():
             designs("IWM-DA", [5.0, 10.0], [16.0, 15.0], [11000.0, 10000.0]),
         ]
     )
-    g = report.guideline_table(fronts, ["energy", "accel", "cost"], "unladen").set_index(
+    g = guidelines.guideline_table(fronts, ["energy", "accel", "cost"], "unladen").set_index(
         "objectives"
     )
     assert g.loc["energy+accel", "best"] == "IWM-DA"
@@ -167,25 +168,25 @@ def test_front_2d_is_the_non_dominated_subset():
 
 
 def test_paper_twins_convert_the_battery_and_the_deviation():
-    table = report.optimum_table(designs("SM-SA", 9.8, 16.4 * 1.01, 8600.0), TABLE6)
-    out = paper.with_paper(table, "table6").iloc[0]
+    table = optima.optimum_table(designs("SM-SA", 9.8, 16.4 * 1.01, 8600.0), TABLE6)
+    out = reference.with_paper(table, "table6").iloc[0]
     assert out["paper_battery_kwh"] == 23.0
     assert out["paper_battery_kwh_at_3v7"] == pytest.approx(23.0 * 3.7 / 3.8)
     assert out["energy_kwh_per_100km_diff_pct"] == pytest.approx(1.0)
     assert out["paper_vs_case_study_pct"] == -0.5
     # the paper's tables are for the unladen case only
-    laden = report.optimum_table(designs("SM-SA", 9.8, 16.4, 8600.0, case="full_payload"), TABLE6)
-    assert paper.with_paper(laden, "table6")["paper_cost_usd"].isna().all()
-    assert paper.with_paper(table, "mine") is table
+    laden = optima.optimum_table(designs("SM-SA", 9.8, 16.4, 8600.0, case="full_payload"), TABLE6)
+    assert reference.with_paper(laden, "table6")["paper_cost_usd"].isna().all()
+    assert reference.with_paper(table, "mine") is table
 
 
 def _checks(fronts):
     g = pd.concat(
-        report.guideline_table(fronts, ["energy", "accel", "cost"], c)
+        guidelines.guideline_table(fronts, ["energy", "accel", "cost"], c)
         for c in fronts["case"].unique()
     )
-    tables = {o.name: report.optimum_table(fronts, o) for o in (TABLE6, TABLE7)}
-    return paper.conclusions(fronts, tables, g).set_index("id")
+    tables = {o.name: optima.optimum_table(fronts, o) for o in (TABLE6, TABLE7)}
+    return claims.conclusions(fronts, tables, g).set_index("id")
 
 
 def test_conclusion_comes_out_false_on_data_that_contradicts_it():
@@ -202,15 +203,71 @@ def test_conclusion_comes_out_false_on_data_that_contradicts_it():
     assert _checks(leaner_iwm_da).loc["guide_pure_energy", "holds"]
 
 
+#: The paper's conclusions, in the order of conclusions.csv (docs/paper-reproduction.md §11).
+PAPER_CLAIMS = [
+    "sm_sa_smallest_machine",
+    "sm_sa_cheapest_for_efficiency_but_slowest",
+    "dm_da_dear_for_energy",
+    "table7_sm_sa_slightly_larger_motor",
+    "accel_benchmark_reachable",
+    "power_at_benchmark",
+    "iwm_da_best_energy_at_benchmark",
+    "iwm_da_3pct_better",
+    "sm_sa_is_optimised_case_study",
+    "in_wheel_best_energy_vs_accel",
+    "iwm_da_best_energy_vs_accel",
+    "sm_sa_best_energy_vs_cost",
+    "sm_sa_cheapest_at_energy_benchmark",
+    "sm_sa_cost_vs_case_study",
+    "iwm_sa_cost_vs_case_study",
+    "iwm_da_cost_vs_case_study",
+    "iwm_da_most_expensive_at_accel_benchmark",
+    "dm_da_improves_on_sm_sa",
+    "dm_da_cheaper_than_iwm_da_for_accel",
+    "iwm_sa_vs_sm_sa",
+    "guide_pure_energy",
+    "guide_pure_performance",
+    "guide_cheap",
+    "guide_cheap_performance",
+    "guide_all_round",
+    "payload_changes_results",
+    "payload_iwm_sa_best_energy_vs_accel",
+    "payload_sm_sa_still_energy_vs_cost",
+    "payload_iwm_sa_like_sm_sa_accel_vs_cost",
+]
+
+
 def test_conclusions_without_their_inputs_do_not_hold():
+    # one unladen SM-SA front: no other topology, no case-study rows, no full payload
     checks = _checks(curve("SM-SA", 16.3, 8500))
-    assert len(checks) >= 17
-    assert set(checks.columns) >= {"section", "claim", "quantity", "ours", "holds", "note"}
-    # no IWM-DA front and no case-study rows: cannot be checked, so not holding
-    assert not checks.loc["iwm_da_3pct_better", "holds"]
-    assert checks.loc["iwm_da_3pct_better", "note"].startswith("cannot be checked")
-    assert not checks.loc["accel_benchmark_reachable", "holds"]
+    assert list(checks.index) == PAPER_CLAIMS and len(PAPER_CLAIMS) == 29
+    assert list(checks.columns) == [
+        "section", "claim", "quantity", "ours", "holds", "note", "why_not"
+    ]  # fmt: skip
+    for column in ("section", "claim", "quantity", "ours", "note"):
+        assert checks[column].str.len().gt(0).all(), column
     assert checks["holds"].map(type).eq(bool).all()
+    assert (checks["why_not"] == "").equals(checks["holds"])
+    # what reads only the unladen fronts and guidelines is judged; the rest cannot be checked
+    judged = {
+        "sm_sa_smallest_machine", "sm_sa_cheapest_for_efficiency_but_slowest",
+        "accel_benchmark_reachable", "in_wheel_best_energy_vs_accel",
+        "iwm_da_best_energy_vs_accel", "sm_sa_best_energy_vs_cost", "guide_pure_energy",
+        "guide_pure_performance", "guide_cheap", "guide_cheap_performance", "guide_all_round",
+    }  # fmt: skip
+    unchecked = checks["note"].str.startswith("cannot be checked: ")
+    assert set(checks.index[~unchecked]) == judged
+    assert (checks.loc[unchecked, "ours"] == "-").all()
+    assert not checks.loc[unchecked, "holds"].any()
+    assert checks.loc["iwm_da_3pct_better", "note"].startswith(
+        "cannot be checked: table6 unladen: no feasible case-study row; "
+    )
+    assert checks.loc["power_at_benchmark", "note"].startswith(
+        "cannot be checked: table6 unladen: no optimum for DM-DA, IWM-SA, IWM-DA; "
+    )
+    # the one front reaches 4 s, but not every topology has a front
+    assert not checks.loc["accel_benchmark_reachable", "holds"]
+    assert checks.loc["accel_benchmark_reachable", "ours"] == "SM-SA 4.00 s"
 
 
 # ---- write_report ----
@@ -250,7 +307,9 @@ def test_write_report_writes_what_it_says_and_links_the_figures(tmp_path, paper_
     sweep = pd.DataFrame(
         {"case": ["unladen"], "topology": ["SM-SA"], "hv_front": [0.5], "hv_reference": [0.49]}
     ).assign(difference=lambda d: d.hv_front - d.hv_reference)
-    files = report.write_report(tmp_path, paper_study, fronts, history, sweep, seconds=12.5)
+    files = report.write_report(
+        tmp_path, paper_study, fronts, history, sweep, seconds=12.5, extension=paper.REPORT
+    )
     names = {f.name for f in files}
     assert all(f.is_file() for f in files)
     assert {"table6.csv", "table7.csv", "guidelines.csv", "conclusions.csv", "report.md"} <= names
@@ -268,8 +327,11 @@ def test_write_report_writes_what_it_says_and_links_the_figures(tmp_path, paper_
         if name.endswith(".png"):
             assert f"]({name})" in text
     assert "paper Figure 13" in text and "paper Table 6" in text
+    assert "## Topology guidelines (paper Figure 15)" in text and "| paper's best |" in text
     assert "hv_reference" in text and "Run time: 12.5 s" in text
-    assert "claims hold" in text
+    checks = pd.read_csv(tmp_path / "conclusions.csv")
+    assert list(checks["id"]) == PAPER_CLAIMS
+    assert f"{checks['holds'].sum()} of 29 claims hold (`conclusions.csv`)" in text
     assert "Optima on a design bound" in text and "unladen SM-SA: battery_kwh=min" in text
     assert "| **battery_kwh=min** |" in text
     table6 = pd.read_csv(tmp_path / "table6.csv")
@@ -289,12 +351,16 @@ def test_write_report_writes_what_it_says_and_links_the_figures(tmp_path, paper_
 
 def test_a_user_study_gets_no_paper_columns(tmp_path, paper_study):
     fronts, history = synthetic_run()
-    study = paper_study.with_changes(name="mine")
+    study = paper_study.with_changes(name="mine", description="")
     files = report.write_report(tmp_path, study, fronts, history)
     names = {f.name for f in files}
     assert "conclusions.csv" not in names and "energy_vs_accel_unladen.png" in names
     assert not any(c.startswith("paper_") for c in pd.read_csv(tmp_path / "table6.csv").columns)
-    assert "paper_best" not in pd.read_csv(tmp_path / "guidelines.csv").columns
+    assert not any("diff_pct" in c for c in pd.read_csv(tmp_path / "table6.csv").columns)
+    assert {"paper_best", "agrees"}.isdisjoint(pd.read_csv(tmp_path / "guidelines.csv").columns)
+    text = (tmp_path / "report.md").read_text()
+    assert "paper" not in text.lower() and "claims" not in text
+    assert "## Topology guidelines\n" in text
 
 
 def test_report_from_a_tiny_real_run(tmp_path, paper_study):
@@ -306,6 +372,13 @@ def test_report_from_a_tiny_real_run(tmp_path, paper_study):
         sweep={"topologies": ["SM-SA"], "points": 2, "cases": ["unladen"]},
     )  # fmt: skip
     result = run_study(study, tmp_path / "run")
+    # the paper's study with two of its topologies: what needs all four cannot be checked
+    checks = pd.read_csv(tmp_path / "run" / "conclusions.csv", keep_default_na=False)
+    checks = checks.set_index("id")
+    assert list(checks.index) == PAPER_CLAIMS
+    note = checks.loc["power_at_benchmark", "note"]
+    assert note.startswith("cannot be checked: table6 unladen: no optimum for ")
+    assert "DM-DA, IWM-DA; " in note
     fronts = pd.read_csv(tmp_path / "run" / "fronts.csv")
     history = pd.read_csv(tmp_path / "run" / "hypervolume.csv")
     assert len(fronts) == len(result.fronts)
@@ -316,7 +389,7 @@ def test_report_from_a_tiny_real_run(tmp_path, paper_study):
 
 
 def test_cost_for_a_given_energy_is_the_least_cost_at_or_below_it():
-    from evpowertrain.studies.paper import cost_at_energy
+    from evpowertrain.studies.paper.claims import cost_at_energy
 
     points = pd.DataFrame(
         {

@@ -28,6 +28,7 @@ from evpowertrain.optimisation.run import (
 from evpowertrain.optimisation.study import Case, Study, study_from_dict
 from evpowertrain.optimisation.sweep import SweepResult, compare, grid_axes, grid_size
 from evpowertrain.reporting.report import write_report
+from evpowertrain.studies import report_extension
 
 
 @dataclass
@@ -80,7 +81,14 @@ def run_study(
         on_stage("report and figures")
     seconds = time.perf_counter() - start
     files += write_report(
-        out, study, fronts, history, sweep_check=check, seconds=seconds, no_feasible=infeasible
+        out,
+        study,
+        fronts,
+        history,
+        sweep_check=check,
+        seconds=seconds,
+        no_feasible=infeasible,
+        extension=report_extension(study),
     )
     atomic.write_text(out / "no_feasible.json", json.dumps(infeasible, indent=2))
     result = StudyResult(out, fronts, history, files, infeasible=infeasible)
@@ -113,7 +121,15 @@ def report_from(out: Path) -> list[Path]:
     fronts["on_bound"] = fronts["on_bound"].fillna("")
     notes_path = out / "no_feasible.json"
     notes = json.loads(notes_path.read_text()) if notes_path.is_file() else None
-    return write_report(out, study, fronts, history, sweep_check=check, no_feasible=notes)
+    return write_report(
+        out,
+        study,
+        fronts,
+        history,
+        sweep_check=check,
+        no_feasible=notes,
+        extension=report_extension(study),
+    )
 
 
 def with_algorithm(

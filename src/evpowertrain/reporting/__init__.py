@@ -1,2 +1,5 @@
-"""Reporting: optimum and guideline tables, figures and the markdown report of a study. Knows
-nothing of any particular study; a study adds its reference values through `ReportExtension`."""
+"""Reporting: the tables, figures and markdown report of a study, made from its saved results:
+`optima` (constrained optima beside the case study), `guidelines` (the best topology per set of
+objectives), `front_figures` and `map_figures`, `markdown` (the text of report.md) and `report`
+(`write_report`). It knows nothing of any particular study: a study adds its reference values
+and claims through `extension.ReportExtension`."""

@@ -1,0 +1,341 @@
+"""The text of report.md, section by section: the study's definition, its fronts, the
+constrained optima, the topology guidelines, the figures, the sweep check and the claims
+checked, with a study's reference values (`ReportExtension`) where it has them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from evpowertrain.optimisation.objectives import METRICS
+from evpowertrain.optimisation.study import Optimum, Study
+from evpowertrain.reporting.extension import ReportExtension
+from evpowertrain.reporting.optima import CASE_STUDY, OPTIMUM
+
+
+def _fmt(value, digits: int = 2) -> str:
+    if value is None or (isinstance(value, float) and not np.isfinite(value)) or value is pd.NA:
+        return "-"
+    if isinstance(value, bool | np.bool_):
+        return "yes" if value else "**no**"
+    if isinstance(value, int | np.integer):
+        return f"{value:d}"
+    if isinstance(value, float | np.floating):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def markdown_table(frame: pd.DataFrame) -> list[str]:
+    """`frame` (already formatted as text) as a Markdown table (pandas' `to_markdown` needs
+    the optional `tabulate`)."""
+    cells = frame.astype(str).map(lambda s: s.replace("|", "\\|").replace("\n", " "))
+    lines = ["| " + " | ".join(map(str, frame.columns)) + " |"]
+    lines.append("| " + " | ".join("---" for _ in frame.columns) + " |")
+    lines += ["| " + " | ".join(row) + " |" for row in cells.itertuples(index=False)]
+    return lines
+
+
+def _with_reference(row: pd.Series, column: str, digits: int, ext: ReportExtension) -> str:
+    """Our value of `column`, with the reference's in brackets where it has one."""
+    ours = _fmt(row.get(column), digits)
+    reference = row.get(ext.shown.get(column, ""))
+    if reference is None or not np.isfinite(reference):
+        return ours
+    return f"{ours} ({_fmt(reference, digits)})"
+
+
+def study_lines(study: Study) -> list[str]:
+    """The study's title, description and definition: objectives, constraints, cycles, cases,
+    topologies, algorithm and design bounds."""
+    sense = {True: "maximised", False: "minimised"}
+    lines = [f"# Study `{study.name}`", ""]
+    if study.description:
+        lines += [study.description, ""]
+    lines += ["## Study definition", ""]
+    lines.append(
+        "- **Objectives:** "
+        + "; ".join(
+            f"{m.label} `{m.column(study.range_cycle)}` ({m.unit}, {sense[m.maximise]})"
+            for m in study.objective_metrics
+        )
+    )
+    lines.append(
+        "- **Constraints:** "
+        + ("; ".join(c.describe(study.range_cycle) for c in study.constraints) or "none")
+        + "; every design must follow the cycles and reach 100 km/h"
+    )
+    lines.append(
+        f"- **Cycles:** energy over `{study.energy_cycle}`, range over `{study.range_cycle}`"
+        + (f", must also follow {', '.join(study.follow_cycles)}" if study.follow_cycles else "")
+    )
+    lines.append(
+        "- **Cases:** "
+        + "; ".join(f"`{c.name}` (payload {c.payload_kg:g} kg)" for c in study.cases)
+    )
+    lines.append(f"- **Topologies:** {', '.join(study.topologies)}; battery as `{study.battery}`")
+    lines.append(
+        f"- **Algorithm:** NSGA-II (pymoo), population {study.algorithm.population}, "
+        f"{study.algorithm.generations} generations, seed {study.seed}"
+    )
+    hv = study.hypervolume
+    if hv.ideal and hv.nadir:
+        lines.append(
+            "- **Hypervolume normalisation** (ideal -> 0, nadir -> 1, reference 1.1): "
+            + "; ".join(f"{o} {hv.ideal[o]:g} to {hv.nadir[o]:g}" for o in study.objectives)
+        )
+    lines += ["", "Design bounds (per machine):", ""]
+    bounds = [
+        {
+            "topology": t,
+            "variable": v.name,
+            "lower": f"{v.lower:g}",
+            "upper": f"{v.upper:g}",
+            "unit": v.unit or "-",
+        }
+        for t in study.topologies
+        for v in study.space(t).variables
+    ]
+    return lines + markdown_table(pd.DataFrame(bounds)) + [""]
+
+
+def fronts_lines(study: Study, fronts: pd.DataFrame, history: pd.DataFrame) -> list[str]:
+    """Each run's front: its size, feasible designs, designs on a bound and convergence."""
+    rows = []
+    last = history.groupby(["case", "topology"]).last().to_dict("index") if len(history) else {}
+    for case in study.cases:
+        for topo in study.topologies:
+            designs = fronts[(fronts["case"] == case.name) & (fronts["topology"] == topo)]
+            run = last.get((case.name, topo), {})
+            rows.append(
+                {
+                    "case": case.name,
+                    "topology": topo,
+                    "front designs": len(designs),
+                    "feasible": int(designs["feasible"].sum()),
+                    "on a bound": int((designs["on_bound"] != "").sum()),
+                    "generations": _fmt(run.get("generation"), 0),
+                    "evaluations": _fmt(run.get("evaluations"), 0),
+                    "final hypervolume": _fmt(run.get("hypervolume"), 4),
+                }
+            )
+    return [
+        "## Fronts",
+        "",
+        "The front of each run is the non-dominated set of every feasible design it evaluated "
+        "(`fronts.csv`); its hypervolume is on the study's normalised objectives "
+        "(`hypervolume.csv`).",
+        "",
+        *markdown_table(pd.DataFrame(rows)),
+        "",
+    ]
+
+
+def optima_lines(
+    study: Study,
+    tables: dict[str, pd.DataFrame],
+    case_study: pd.DataFrame,
+    label: str,
+    ext: ReportExtension,
+) -> list[str]:
+    """The constrained optima: one table per optimum (`tables`, by name), after a note for each
+    case where the case study (`case_study`, called `label`) cannot complete its runs."""
+    lines = ["## Constrained optima", ""]
+    infeasible_cs = case_study[~case_study["feasible"].astype(bool)]
+    lines += [
+        f"- The {label} cannot complete its runs in `{r.case}` ({r.infeasible_reason}): it is "
+        "shown without values and has no star in that case's figures."
+        for r in infeasible_cs.itertuples(index=False)
+    ]
+    lines += [""] if len(infeasible_cs) else []
+    for optimum in study.optima:
+        lines += _optimum_lines(study, optimum, tables[optimum.name], ext)
+    return lines
+
+
+def _optimum_lines(
+    study: Study, optimum: Optimum, table: pd.DataFrame, ext: ReportExtension
+) -> list[str]:
+    target = METRICS[optimum.minimise]
+    goal = "maximum" if target.maximise else "minimum"
+    rule = " and ".join(c.describe(study.range_cycle) for c in optimum.constraints) or "nothing"
+    lines = [
+        f"### `{optimum.name}.csv`: {goal} {target.label.lower()} subject to {rule}"
+        + ext.cite(ext.tables.get(optimum.name)),
+        "",
+    ]
+    if ext.table_note and any(c in table.columns for c in ext.shown.values()):
+        lines += [ext.table_note, ""]
+    col = target.column(study.range_cycle)
+    rows = []
+    for _, r in table.iterrows():
+        value = (
+            {
+                "front kW": _with_reference(r, "front_kw", 1, ext),
+                "rear kW": _with_reference(r, "rear_kw", 1, ext),
+                "front ratio": _with_reference(r, "front_ratio", 2, ext),
+                "rear ratio": _with_reference(r, "rear_ratio", 2, ext),
+                "battery kWh": _with_reference(r, "battery_kwh", 2, ext),
+                "total kW": _fmt(r["total_kw"], 1),
+                "energy kWh/100 km": _with_reference(r, "energy_kwh_per_100km", 2, ext),
+                "0-100 km/h s": _with_reference(r, "accel_0_100_s", 2, ext),
+                "cost US$": _with_reference(r, "cost_usd", 0, ext),
+                f"{target.name} vs case study %": _with_reference(r, "vs_case_study_pct", 1, ext),
+            }
+            if r["found"]
+            else {
+                "front kW": (
+                    "cannot complete its runs: " if r["design"] == CASE_STUDY else "not found: "
+                )
+                + r["reason"]
+            }
+        )
+        rows.append(
+            {
+                "case": r["case"],
+                "design": r["topology"] if r["design"] == OPTIMUM else CASE_STUDY,
+                **value,
+                "on a bound": f"**{r['on_bound']}**" if r["on_bound"] else "",
+            }
+        )
+    lines += markdown_table(pd.DataFrame(rows).fillna(""))
+    flagged = table[table["on_bound"] != ""]
+    if len(flagged):
+        lines += [
+            "",
+            "**Optima on a design bound** (the optimum may lie beyond it: widen the "
+            "bound in the study file and run again):",
+            "",
+        ]
+        lines += [f"- {r.case} {r.topology}: {r.on_bound}" for r in flagged.itertuples(index=False)]
+    if f"{col}_diff_pct" in table:
+        diff = table.dropna(subset=[f"{col}_diff_pct"])
+        named = diff["topology"].where(diff["design"] != CASE_STUDY, CASE_STUDY)
+        lines += [
+            "",
+            f"{target.label} against the {ext.source}'s: "
+            + "; ".join(
+                f"{name} {pct:+.1f} %"
+                for name, pct in zip(named, diff[f"{col}_diff_pct"], strict=True)
+            )
+            + ".",
+        ]
+    return lines + [""]
+
+
+def guideline_lines(guidelines: pd.DataFrame, ext: ReportExtension) -> list[str]:
+    """The best topology per objective set (`guidelines`), with the reference's beside it."""
+    view = pd.DataFrame(
+        {
+            "case": guidelines["case"],
+            "objectives": guidelines["objectives"],
+            "measure": guidelines["measure"],
+            "best": guidelines["best"] + " (" + guidelines["best_value"].map(_fmt4) + ")",
+            "runner-up": guidelines["runner_up"]
+            + " ("
+            + guidelines["runner_up_value"].map(_fmt4)
+            + ")",
+            "margin %": guidelines["margin_pct"].map(lambda v: _fmt(v, 1)),
+            "ranking": guidelines["ranking"],
+            "best's front (on a bound)": [
+                f"{n}" + (f" (**{b}**)" if b else "")
+                for n, b in zip(
+                    guidelines["best_front_size"],
+                    guidelines["best_on_bound"].fillna(""),
+                    strict=True,
+                )
+            ],
+        }
+    )
+    if ext.best_column in guidelines:
+        theirs = guidelines[ext.best_column].fillna("")
+        view[f"{ext.source}'s best"] = theirs
+        view["agrees"] = [
+            _fmt(bool(a)) if t else "" for a, t in zip(guidelines["agrees"], theirs, strict=True)
+        ]
+    single = guidelines[(guidelines["kind"] != "single") & (guidelines["best_front_size"] == 1)]
+    notes = [
+        f"- {r.case} {r.objectives}: the best ({r.best}) has a front of one design, so these "
+        "objectives do not conflict for it (its best design in one is also its best in the other)."
+        for r in single.itertuples(index=False)
+    ]
+    return [
+        "## Topology guidelines" + ext.cite(ext.figure("guidelines")),
+        "",
+        "Best topology per objective (least value over its front) and per set of objectives "
+        "(largest hypervolume of its front in those objectives, normalised on the union of all "
+        "topologies' designs of the case); margin = how much worse the runner-up is, % of the "
+        "best; the best topology's front in those objectives, with its designs at a design "
+        "bound (a best at a bound may be the bound's doing: widen it and run again) "
+        "(`guidelines.csv`).",
+        "",
+        *markdown_table(view),
+        "",
+        *notes,
+        *([""] if notes else []),
+    ]
+
+
+def _fmt4(value) -> str:
+    return "-" if not np.isfinite(value) else f"{value:.4g}"
+
+
+def figure_lines(figures: list[tuple[str, Path]]) -> list[str]:
+    """Each figure (caption, PNG path) with a link to its SVG."""
+    lines = [
+        "## Figures",
+        "",
+        "Markers and lines: each topology's non-dominated front in the two objectives shown; "
+        "faint dots: all its front designs (non-dominated in all the objectives); vertical "
+        "line: the benchmark that an optimum is constrained to; star: the case study.",
+        "",
+    ]
+    for caption, path in figures:
+        lines += [
+            f"![{caption}]({path.name})",
+            "",
+            f"*{caption}* ([SVG]({path.with_suffix('.svg').name}))",
+            "",
+        ]
+    return lines
+
+
+def no_feasible_lines(no_feasible: dict[str, str]) -> list[str]:
+    """The runs that found no feasible design ({"case topology": why})."""
+    lines = ["## Runs with no feasible design", ""]
+    return lines + [f"- **{key}**: {message}" for key, message in no_feasible.items()] + [""]
+
+
+def sweep_lines(sweep: pd.DataFrame) -> list[str]:
+    """The optimised fronts' hypervolume against the dense sweep's."""
+    extra = [c for c in ("points_per_variable", "evaluated", "within_1pct") if c in sweep]
+    view = sweep[["case", "topology", "hv_front", "hv_reference", "difference", *extra]].copy()
+    for column in ("hv_front", "hv_reference", "difference"):
+        view[column] = view[column].map(lambda v: _fmt(float(v), 4))
+    if "within_1pct" in view:
+        view["within_1pct"] = view["within_1pct"].map(lambda v: _fmt(bool(v)))
+    return [
+        "## Optimiser check against the sweep",
+        "",
+        "Hypervolume of the optimised front and of the dense full-factorial reference "
+        "(`evpt sweep`) on the same normalisation.",
+        "",
+        *markdown_table(view),
+        "",
+    ]
+
+
+def conclusion_lines(checks: pd.DataFrame, title: str) -> list[str]:
+    """The claims checked (`ReportExtension.checks`), under the heading `title`."""
+    columns = ["id", "section", "claim", "quantity", "ours", "holds", "note", "why_not"]
+    view = checks[[c for c in columns if c in checks]].copy()
+    view["holds"] = view["holds"].map(lambda h: "holds" if h else "**does not hold**")
+    return [
+        f"## {title}",
+        "",
+        f"{int(checks['holds'].sum())} of {len(checks)} claims hold (`conclusions.csv`).",
+        "",
+        *markdown_table(view),
+        "",
+    ]
