@@ -12,7 +12,7 @@ import pytest
 from evpowertrain.optimisation.study import load_study
 from evpowertrain.reporting import optima, report
 from evpowertrain.studies import paper
-from evpowertrain.studies.paper.claims import CLAIMS, conclusions
+from evpowertrain.studies.paper.claims import CLAIMS, CannotCheck, Claim, conclusions
 from evpowertrain.studies.paper.reference import PAPER_TOPOLOGIES
 
 NAN = float("nan")
@@ -554,3 +554,52 @@ def test_claims_relative_to_the_case_study_need_the_case_study(check):
         "iwm_da_cost_vs_case_study",
     ):
         assert checks.loc[claim, "note"].startswith("cannot be checked"), claim
+
+
+# ---- what cannot be checked, and what is a bug ----
+
+
+def test_a_missing_table_or_optimum_cannot_be_checked(study, case_study):
+    fronts, tables, guidelines = inputs(base_fronts(), case_study, study)
+    without_table7 = {k: v for k, v in tables.items() if k != "table7"}
+    checks = conclusions(fronts, without_table7, guidelines).set_index("id")
+    row = checks.loc["sm_sa_cheapest_at_energy_benchmark"]
+    assert not row["holds"] and row["note"].startswith("cannot be checked: no table7 table; ")
+    assert checks.loc["guide_cheap", "holds"]  # reads the guidelines only
+    # a study without IWM-DA: no IWM-DA optimum to compare
+    three = study.with_changes(
+        topologies=["SM-SA", "DM-DA", "IWM-SA"],
+        bounds={k: v for k, v in study.bounds.items() if k != "IWM-DA"},
+    )
+    fronts, tables, guidelines = inputs(base_fronts(), case_study, three)
+    row = conclusions(fronts, tables, guidelines).set_index("id").loc["iwm_da_3pct_better"]
+    assert not row["holds"]
+    assert row["note"].startswith("cannot be checked: table6 unladen: no optimum for IWM-DA; ")
+
+
+def test_a_claim_that_raises_cannot_check_is_reported_and_any_other_error_propagates(
+    study, case_study
+):
+    data = inputs(base_fronts(), case_study, study)
+
+    def needs_table8(d):
+        return "", bool(d.optima("table8").empty)
+
+    def misspelt(d):
+        return "", bool(d.optima("table6")["energy_kwh_per_100kn"].min() > 0)
+
+    def unchecked(d):
+        raise CannotCheck("no such front")
+
+    claims = {
+        "needs_table8": Claim("Table 8", "a claim", "a quantity", needs_table8, "a note"),
+        "unchecked": Claim("Fig. 1", "a claim", "a quantity", unchecked, "a note"),
+    }
+    checks = conclusions(*data, claims=claims).set_index("id")
+    assert checks.loc["needs_table8", "note"] == "cannot be checked: no table8 table; a note"
+    assert checks.loc["unchecked", "note"] == "cannot be checked: no such front; a note"
+    assert not checks["holds"].any() and (checks["ours"] == "-").all()
+    typo = {"misspelt": Claim("Table 6", "a claim", "a quantity", misspelt, "a note")}
+    with pytest.raises(KeyError, match="energy_kwh_per_100kn"):
+        conclusions(*data, claims=typo)
+    assert not issubclass(CannotCheck, KeyError)
