@@ -1,7 +1,8 @@
-"""Every conclusion of the paper that `studies.paper.conclusions` checks can come out both
-ways (no check that cannot fail): on small hand-made fronts where all of them hold, and after
-an edit of a few designs that contradicts one. The tables and guidelines are built as
-`report.write_report` builds them, with the real case-study rows."""
+"""Every conclusion of the paper that `studies.paper.claims.conclusions` checks can come out
+both ways (no check that cannot fail): on small hand-made fronts where all of them hold, and
+after an edit of a few designs that contradicts one. The tables and guidelines are built as
+`report.write_report` builds them (`report.study_tables`), with the real case-study rows. A
+claim whose inputs are missing cannot be checked; any other error propagates."""
 
 from __future__ import annotations
 
@@ -9,8 +10,10 @@ import pandas as pd
 import pytest
 
 from evpowertrain.optimisation.study import load_study
-from evpowertrain.reporting import report
+from evpowertrain.reporting import optima, report
 from evpowertrain.studies import paper
+from evpowertrain.studies.paper.claims import CLAIMS, CannotCheck, Claim, conclusions
+from evpowertrain.studies.paper.reference import PAPER_TOPOLOGIES
 
 NAN = float("nan")
 COLUMNS = (
@@ -129,24 +132,18 @@ def edited(
     return fronts, case_study
 
 
+def inputs(fronts: pd.DataFrame, case_study: pd.DataFrame, study):
+    """The fronts, optimum tables and guidelines the paper's checks read, built from `fronts`
+    as `report.write_report` builds them, with `case_study` (`optima.case_study_table`)."""
+    fronts = optima.tidy_fronts(fronts)
+    tables, guidelines = report.study_tables(study, fronts, case_study, paper.REPORT)
+    return fronts, tables, guidelines
+
+
 def conclusions_of(fronts: pd.DataFrame, case_study: pd.DataFrame, study) -> pd.DataFrame:
-    """`paper.conclusions` indexed by id, on tables and guidelines built from `fronts` as
-    `report.write_report` builds them, with `case_study` (`report.case_study_table`)."""
-    fronts = report.tidy_fronts(fronts)
-    cases = [c.name for c in study.cases]
-    tables = {}
-    for optimum in study.optima:
-        table = report.optimum_table(
-            fronts, optimum, study.range_cycle, cases=cases, topologies=study.topologies
-        )
-        table = report.with_case_study(table, case_study, optimum, study.range_cycle)
-        tables[optimum.name] = paper.with_paper(table, optimum.name)
-    guidelines = pd.concat(
-        [report.guideline_table(fronts, study.objectives, c, study.range_cycle) for c in cases],
-        ignore_index=True,
-    )
-    guidelines = paper.with_paper_guidelines(guidelines)
-    return paper.conclusions(fronts, tables, guidelines).set_index("id")
+    """The paper's conclusions (`paper.REPORT.checks`) indexed by id, on `inputs`."""
+    assert paper.REPORT.checks is conclusions
+    return conclusions(*inputs(fronts, case_study, study)).set_index("id")
 
 
 @pytest.fixture(scope="module")
@@ -157,7 +154,7 @@ def study():
 @pytest.fixture(scope="module")
 def case_study(study):
     """The case-study vehicle evaluated by the real model, once for the module."""
-    return report.case_study_table(study)
+    return optima.case_study_table(study)
 
 
 @pytest.fixture(scope="module")
@@ -191,12 +188,12 @@ def test_the_scenarios_rest_on_the_case_study_as_the_model_evaluates_it(case_stu
 
 
 def test_every_claim_appears_once(baseline):
-    assert list(baseline.index) == list(paper.CLAIMS)
+    assert list(baseline.index) == list(CLAIMS)
     assert baseline.index.is_unique
     assert baseline["holds"].map(type).eq(bool).all()
 
 
-@pytest.mark.parametrize("claim", list(paper.CLAIMS))
+@pytest.mark.parametrize("claim", list(CLAIMS))
 def test_claim_holds_on_the_baseline(baseline, claim):
     row = baseline.loc[claim]
     assert row["holds"], row["ours"]
@@ -433,7 +430,7 @@ def test_an_edit_decides_the_claim(check, edits, expected):
 
 def test_every_claim_is_shown_to_fail():
     failing = {c for p in SCENARIOS for c, holds in p.values[1].items() if not holds}
-    assert failing == set(paper.CLAIMS)
+    assert failing == set(CLAIMS)
 
 
 # ---- missing inputs ----
@@ -452,7 +449,7 @@ NEEDS_TABLES = [
     "dm_da_improves_on_sm_sa",
     "iwm_sa_vs_sm_sa",
 ]
-NO_FULL_PAYLOAD = {f"full_payload/{t}": None for t in paper.PAPER_TOPOLOGIES}
+NO_FULL_PAYLOAD = {f"full_payload/{t}": None for t in PAPER_TOPOLOGIES}
 
 
 MISSING = [
@@ -520,7 +517,7 @@ MISSING = [
 @pytest.mark.parametrize(("edits", "unchecked", "does_not_hold"), MISSING)
 def test_a_claim_without_its_inputs_does_not_hold(check, edits, unchecked, does_not_hold):
     checks = check(edits)
-    assert list(checks.index) == list(paper.CLAIMS)
+    assert list(checks.index) == list(CLAIMS)
     for claim in unchecked:
         row = checks.loc[claim]
         assert not row["holds"], claim
@@ -557,3 +554,52 @@ def test_claims_relative_to_the_case_study_need_the_case_study(check):
         "iwm_da_cost_vs_case_study",
     ):
         assert checks.loc[claim, "note"].startswith("cannot be checked"), claim
+
+
+# ---- what cannot be checked, and what is a bug ----
+
+
+def test_a_missing_table_or_optimum_cannot_be_checked(study, case_study):
+    fronts, tables, guidelines = inputs(base_fronts(), case_study, study)
+    without_table7 = {k: v for k, v in tables.items() if k != "table7"}
+    checks = conclusions(fronts, without_table7, guidelines).set_index("id")
+    row = checks.loc["sm_sa_cheapest_at_energy_benchmark"]
+    assert not row["holds"] and row["note"].startswith("cannot be checked: no table7 table; ")
+    assert checks.loc["guide_cheap", "holds"]  # reads the guidelines only
+    # a study without IWM-DA: no IWM-DA optimum to compare
+    three = study.with_changes(
+        topologies=["SM-SA", "DM-DA", "IWM-SA"],
+        bounds={k: v for k, v in study.bounds.items() if k != "IWM-DA"},
+    )
+    fronts, tables, guidelines = inputs(base_fronts(), case_study, three)
+    row = conclusions(fronts, tables, guidelines).set_index("id").loc["iwm_da_3pct_better"]
+    assert not row["holds"]
+    assert row["note"].startswith("cannot be checked: table6 unladen: no optimum for IWM-DA; ")
+
+
+def test_a_claim_that_raises_cannot_check_is_reported_and_any_other_error_propagates(
+    study, case_study
+):
+    data = inputs(base_fronts(), case_study, study)
+
+    def needs_table8(d):
+        return "", bool(d.optima("table8").empty)
+
+    def misspelt(d):
+        return "", bool(d.optima("table6")["energy_kwh_per_100kn"].min() > 0)
+
+    def unchecked(d):
+        raise CannotCheck("no such front")
+
+    claims = {
+        "needs_table8": Claim("Table 8", "a claim", "a quantity", needs_table8, "a note"),
+        "unchecked": Claim("Fig. 1", "a claim", "a quantity", unchecked, "a note"),
+    }
+    checks = conclusions(*data, claims=claims).set_index("id")
+    assert checks.loc["needs_table8", "note"] == "cannot be checked: no table8 table; a note"
+    assert checks.loc["unchecked", "note"] == "cannot be checked: no such front; a note"
+    assert not checks["holds"].any() and (checks["ours"] == "-").all()
+    typo = {"misspelt": Claim("Table 6", "a claim", "a quantity", misspelt, "a note")}
+    with pytest.raises(KeyError, match="energy_kwh_per_100kn"):
+        conclusions(*data, claims=typo)
+    assert not issubclass(CannotCheck, KeyError)
