@@ -81,7 +81,7 @@ def table4(vehicle: Vehicle, batch: DesignBatch) -> pd.DataFrame:
             if extra
             else f"{(1 - vehicle.sizing.in_wheel_mass_factor) * 100:g}% reduction"
         )
-        row = {"topology": name}
+        row: dict[str, object] = {"topology": name}
         for a, axle in enumerate(("front", "rear")):
             row[f"{axle}_machines"] = int(batch.machines[i, a])
             row[f"{axle}_kw"] = float(batch.machine_kw[i, a]) if batch.machines[i, a] else np.nan
