@@ -59,11 +59,24 @@ class SavedResults:
     no_feasible: dict[str, str] = field(default_factory=dict)
 
 
-def read_results(out: str | Path) -> SavedResults:
-    """Read the results folder `out` written by `run_study` (or `evpt optimise`, `evpt study`).
+@dataclass(frozen=True)
+class SavedRun:
+    """What a study's run saved before its report: the `study`, its Pareto sets (`pareto`,
+    fronts.csv), hypervolume per generation (`history`), the sweep check (`sweep_check`, None
+    without a `[sweep]`) and the runs with no feasible design (`no_feasible`). The report is
+    made from these alone."""
 
-    A folder without study.json, fronts.csv and hypervolume.csv is not a results folder; one
-    whose report tables are missing needs them written again (`evpt report OUT`)."""
+    out: Path
+    study: Study
+    pareto: pd.DataFrame
+    history: pd.DataFrame
+    sweep_check: pd.DataFrame | None = None
+    no_feasible: dict[str, str] = field(default_factory=dict)
+
+
+def read_run(out: str | Path) -> SavedRun:
+    """Read what `run_study` saved in `out` before writing its report; a folder without
+    study.json, fronts.csv and hypervolume.csv is not a results folder."""
     out = Path(out)
     if not all((out / name).is_file() for name in REQUIRED_FILES):
         raise EvptError(  # the whole path, which `invalid` would shorten
@@ -74,8 +87,29 @@ def read_results(out: str | Path) -> SavedResults:
         study = study_from_dict(json.loads((out / STUDY_FILE).read_text()), STUDY_FILE)
         pareto = _designs(out / PARETO_FILE)
         history = pd.read_csv(out / HISTORY_FILE)
+        sweep_check = _optional_csv(out / SWEEP_CHECK_FILE)
+        notes_path = out / NO_FEASIBLE_FILE
+        no_feasible = json.loads(notes_path.read_text()) if notes_path.is_file() else {}
     except (json.JSONDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise _unreadable(out, exc) from None
+    missing_columns = _KEY_COLUMNS - set(pareto.columns)
+    if missing_columns:
+        raise invalid(
+            f"{out}/{PARETO_FILE} columns",
+            sorted(pareto.columns),
+            f"also {sorted(missing_columns)}",
+        )
+    notes = {str(k): str(v) for k, v in no_feasible.items()}
+    return SavedRun(out, study, pareto, history, sweep_check, notes)
+
+
+def read_results(out: str | Path) -> SavedResults:
+    """Read the results folder `out` written by `run_study` (or `evpt optimise`, `evpt study`).
+
+    A folder without study.json, fronts.csv and hypervolume.csv is not a results folder; one
+    whose report tables are missing needs them written again (`evpt report OUT`)."""
+    run = read_run(out)
+    out, study = run.out, run.study
     report = [f"{o.name}.csv" for o in study.optima] + [GUIDELINES_FILE]
     if study.sweep.topologies:
         report += [SWEEP_PARETO_FILE, SWEEP_CHECK_FILE]
@@ -89,30 +123,20 @@ def read_results(out: str | Path) -> SavedResults:
         optima = {o.name: pd.read_csv(out / f"{o.name}.csv") for o in study.optima}
         guidelines = pd.read_csv(out / GUIDELINES_FILE)
         sweep_pareto = _designs(out / SWEEP_PARETO_FILE) if study.sweep.topologies else None
-        sweep_check = _optional_csv(out / SWEEP_CHECK_FILE)
         conclusions = _optional_csv(out / CONCLUSIONS_FILE)
-        notes_path = out / NO_FEASIBLE_FILE
-        no_feasible = json.loads(notes_path.read_text()) if notes_path.is_file() else {}
     except (json.JSONDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise _unreadable(out, exc) from None
-    missing_columns = _KEY_COLUMNS - set(pareto.columns)
-    if missing_columns:
-        raise invalid(
-            f"{out}/{PARETO_FILE} columns",
-            sorted(pareto.columns),
-            f"also {sorted(missing_columns)}",
-        )
     return SavedResults(
         out,
         study,
-        pareto,
-        history,
+        run.pareto,
+        run.history,
         optima,
         guidelines,
         sweep_pareto,
-        sweep_check,
+        run.sweep_check,
         conclusions,
-        {str(k): str(v) for k, v in no_feasible.items()},
+        run.no_feasible,
     )
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import pandas as pd
 
 from evpowertrain import files as atomic
+from evpowertrain import results
 from evpowertrain.errors import EvptError, invalid
 from evpowertrain.model.topology import topology as find_topology
 from evpowertrain.optimisation.nsga2 import Progress
@@ -23,9 +24,10 @@ from evpowertrain.optimisation.run import (
     sweep_check,
     sweep_topology,
 )
-from evpowertrain.optimisation.study import Case, Study, study_from_dict
+from evpowertrain.optimisation.study import Case, Study
 from evpowertrain.optimisation.sweep import SweepResult, compare, grid_axes, grid_size
 from evpowertrain.reporting.report import write_report
+from evpowertrain.results import read_run
 from evpowertrain.studies import report_extension
 
 
@@ -56,11 +58,11 @@ def run_study(
     fronts, history, infeasible = run_optimisations(
         study, out, resume=resume, on_generation=on_generation
     )
-    files = [out / "fronts.csv", out / "hypervolume.csv"]
-    atomic.write_text(files[0], fronts.to_csv(index=False, float_format="%.10g"))
-    atomic.write_text(files[1], history.to_csv(index=False, float_format="%.10g"))
-    atomic.write_text(out / "study.json", study.model_dump_json(indent=2))
-    files.append(out / "study.json")
+    files = [
+        atomic.write_csv(out / results.PARETO_FILE, fronts, float_format="%.10g"),
+        atomic.write_csv(out / results.HISTORY_FILE, history, float_format="%.10g"),
+        atomic.write_text(out / results.STUDY_FILE, study.model_dump_json(indent=2)),
+    ]
     check = None
     if study.sweep.topologies:
         if on_stage:
@@ -72,9 +74,10 @@ def run_study(
             if on_stage
             else None,
         )
-        files += [out / "sweep_front.csv", out / "sweep_check.csv"]
-        atomic.write_text(files[-2], sweep_fronts.to_csv(index=False, float_format="%.10g"))
-        atomic.write_text(files[-1], check.to_csv(index=False, float_format="%.6g"))
+        files += [
+            atomic.write_csv(out / results.SWEEP_PARETO_FILE, sweep_fronts, float_format="%.10g"),
+            atomic.write_csv(out / results.SWEEP_CHECK_FILE, check, float_format="%.6g"),
+        ]
     if on_stage:
         on_stage("report and figures")
     seconds = time.perf_counter() - start
@@ -88,45 +91,23 @@ def run_study(
         no_feasible=infeasible,
         extension=report_extension(study),
     )
-    atomic.write_text(out / "no_feasible.json", json.dumps(infeasible, indent=2))
+    atomic.write_text(out / results.NO_FEASIBLE_FILE, json.dumps(infeasible, indent=2))
     result = StudyResult(out, fronts, history, files, infeasible=infeasible)
     result.seconds = time.perf_counter() - start
     return result
 
 
-def report_from(out: Path) -> list[Path]:
+def report_from(out: str | Path) -> list[Path]:
     """Write the report and figures again from the saved results of a run in `out`."""
-
-    out = Path(out)
-    needed = ("study.json", "fronts.csv", "hypervolume.csv")
-    if not all((out / name).is_file() for name in needed):
-        raise invalid(
-            "results folder", str(out), f"a folder written by evpt optimise ({', '.join(needed)})"
-        )
-    try:
-        study = study_from_dict(json.loads((out / "study.json").read_text()), "study.json")
-        fronts = pd.read_csv(out / "fronts.csv", keep_default_na=True)
-        history = pd.read_csv(out / "hypervolume.csv")
-        check_path = out / "sweep_check.csv"
-        check = pd.read_csv(check_path) if check_path.is_file() else None
-    except (ValueError, pd.errors.ParserError) as exc:  # JSON and CSV parse errors
-        raise EvptError(f"results folder {out}: cannot read its results ({exc})") from None
-    missing = {"case", "topology", "feasible", "on_bound"} - set(fronts.columns)
-    if missing:
-        raise invalid(
-            f"{out}/fronts.csv columns", sorted(fronts.columns), f"also {sorted(missing)}"
-        )
-    fronts["on_bound"] = fronts["on_bound"].fillna("")
-    notes_path = out / "no_feasible.json"
-    notes = json.loads(notes_path.read_text()) if notes_path.is_file() else None
+    run = read_run(out)
     return write_report(
-        out,
-        study,
-        fronts,
-        history,
-        sweep_check=check,
-        no_feasible=notes,
-        extension=report_extension(study),
+        run.out,
+        run.study,
+        run.pareto,
+        run.history,
+        sweep_check=run.sweep_check,
+        no_feasible=run.no_feasible,
+        extension=report_extension(run.study),
     )
 
 
@@ -223,7 +204,7 @@ def sweep_study(
     write its non-dominated feasible designs to `plan.out/sweep_front.csv` (atomically, keeping
     the rows of other cases and topologies), and compare them with `plan.out/fronts.csv`."""
     study, case, topo = plan.study, plan.case, plan.topology
-    path = plan.out / "sweep_front.csv"
+    path = plan.out / results.SWEEP_PARETO_FILE
     kept = None  # the rows of other cases and topologies (e.g. the study's sweeps)
     if path.is_file():  # read before the long part, so that a bad file fails at once
         old = _read_results(path)
@@ -242,7 +223,7 @@ def sweep_study(
             "no feasible design", "no feasible design on the grid", 1
         )
     comparison = None
-    fronts_path = plan.out / "fronts.csv"
+    fronts_path = plan.out / results.PARETO_FILE
     if fronts_path.is_file() and len(result.f):
         fronts = _read_results(fronts_path)
         mine = fronts[(fronts["case"] == case.name) & (fronts["topology"] == topo)]
