@@ -117,7 +117,7 @@ def test_run_a_tiny_study_and_read_its_results_back(tmp_path):
     back = evpt.read_results(tmp_path / "out")
     assert isinstance(back, evpt.SavedResults)
     assert back.study.model_dump() == study.model_dump()
-    pd.testing.assert_frame_equal(back.pareto, done.fronts, check_dtype=False, rtol=1e-9)
+    pd.testing.assert_frame_equal(back.pareto, done.pareto, check_dtype=False, rtol=1e-9)
     pd.testing.assert_frame_equal(back.history, done.history, check_dtype=False, rtol=1e-9)
     assert list(back.optima) == ["least_energy"]
     best = back.optima["least_energy"]

@@ -381,7 +381,7 @@ def test_report_from_a_tiny_real_run(tmp_path, paper_study):
     assert "DM-DA, IWM-DA; " in note
     fronts = pd.read_csv(tmp_path / "run" / "fronts.csv")
     history = pd.read_csv(tmp_path / "run" / "hypervolume.csv")
-    assert len(fronts) == len(result.fronts)
+    assert len(fronts) == len(result.pareto)
     files = report.write_report(tmp_path / "report", study, fronts, history)
     assert all(f.is_file() for f in files)
     table6 = pd.read_csv(tmp_path / "report" / "table6.csv")

@@ -33,10 +33,12 @@ from evpowertrain.studies import report_extension
 
 @dataclass
 class StudyResult:
-    """What a run wrote and how long it took."""
+    """What a run wrote and how long it took: the Pareto sets of every case and topology
+    (`pareto`, as in fronts.csv), the hypervolume per generation (`history`), the files written,
+    the run time in seconds and the runs with no feasible design (`infeasible`)."""
 
     out: Path
-    fronts: pd.DataFrame
+    pareto: pd.DataFrame
     history: pd.DataFrame
     files: list[Path] = field(default_factory=list)
     seconds: float = 0.0
