@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from itertools import combinations
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 import numpy as np
@@ -193,33 +194,11 @@ def draw_pareto_front(
 
 
 def front_figure(
-    fronts: pd.DataFrame,
-    case: str,
-    x: str,
-    y: str,
-    path: Path,
-    *,
-    range_cycle: str = "nedc",
-    benchmark: float | None = None,
-    reference: Mapping[str, float] | None = None,
-    reference_label: str = "case study",
-    title: str | None = None,
-    cloud: bool = True,
+    fronts: pd.DataFrame, case: str, x: str, y: str, path: Path, **drawing: Any
 ) -> list[Path]:
-    """`draw_pareto_front` written as PNG and SVG next to `path`; returns both paths."""
-    fig = draw_pareto_front(
-        fronts,
-        case,
-        x,
-        y,
-        range_cycle=range_cycle,
-        benchmark=benchmark,
-        reference=reference,
-        reference_label=reference_label,
-        title=title,
-        cloud=cloud,
-    )
-    return save(fig, path)
+    """`draw_pareto_front(fronts, case, x, y, **drawing)` written as PNG and SVG next to
+    `path`; returns both paths."""
+    return save(draw_pareto_front(fronts, case, x, y, **drawing), path)
 
 
 def draw_hypervolume(history: pd.DataFrame, *, title: str | None = None) -> Figure:
