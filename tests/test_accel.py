@@ -49,12 +49,23 @@ def run(inputs):
     return float(time_s[0]), int(status[0]), float(reached[0])
 
 
-def test_target_is_100_kmh(leaf):
-    # Eq. (30): 100 km/h = 27.78 m/s.
-    inputs = engine_inputs(
-        leaf, DesignBatch.for_topology("SM-SA", front_kw=80.0, front_ratio=7.9377)
+def test_the_run_ends_at_the_vehicles_100_kmh(leaf):
+    # Eq. (30) integrates up to the vehicle's 100 km/h = 27.778 m/s (its own target, not 20):
+    # with no road load T = M V / F = 1000 x 27.778 / 800 = 34.722 s. The machine turns at
+    # 10 v rad/s, so a 278 rad/s limit (27.8 m/s) gets there and 277 rad/s (27.7 m/s) does not.
+    batch = DesignBatch.for_topology("SM-SA", front_kw=80.0, front_ratio=5.0)
+    target = engine_inputs(leaf, batch).accel_target_mps
+    time_s, status, reached = run(
+        synthetic(leaf, accel_target_mps=target, max_speed_rad_s=np.array([[278.0, 278.0]]))
     )
-    assert inputs.accel_target_mps == pytest.approx(27.7778, rel=1e-5)
+    assert status == engine.OK
+    assert reached == pytest.approx(100 / 3.6, rel=1e-12)
+    assert time_s == pytest.approx(1000 * 100 / 3.6 / 800, rel=1e-12)
+    _, status, reached = run(
+        synthetic(leaf, accel_target_mps=target, max_speed_rad_s=np.array([[277.0, 277.0]]))
+    )
+    assert status == engine.SPEED
+    assert 27.7 < reached < 100 / 3.6
 
 
 def test_constant_force_gives_m_v_over_f(leaf):

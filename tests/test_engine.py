@@ -1,5 +1,11 @@
-"""The batch engine: energy balance, monotonicity in mass, feasibility, batch purity."""
+"""The batch engine: energy balance, monotonicity in mass, feasibility, batch purity, trace
+columns by name, and kernel records built by field name."""
 
+import ast
+import dataclasses
+from pathlib import Path
+
+import numba
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -7,7 +13,11 @@ from hypothesis import strategies as st
 
 import evpowertrain as evpt
 from evpowertrain import engine
+from evpowertrain.engine import cycle_kernel, records
+from evpowertrain.engine import inputs as inputs_module
 from evpowertrain.evaluation import engine_inputs
+from evpowertrain.model import torque_split
+from evpowertrain.model.cycles import KMH_PER_MPS
 from evpowertrain.model.motor_map import envelope_torque_nm
 
 TOPOLOGIES = [
@@ -172,34 +182,47 @@ def test_trace_and_batch_give_the_same_numbers(leaf):
         )
 
 
+def axle_wheel_torque_nm(vehicle, trace, axle):
+    """An axle's wheel torque (N m) at braking steps, from the trace's machine torque and
+    friction brake power (inverse of eq. (5) for braking, one central machine, less the
+    friction brakes' torque): what the engine gave the axle, not what it was told to give."""
+    ratio, eta = vehicle.case_study.gear_ratio, vehicle.gearbox.efficiency
+    wheel_speed = trace["speed_kmh"] / KMH_PER_MPS / vehicle.body.wheel_radius_m
+    machine = trace[f"{axle}_machine_torque_nm"] * ratio / eta
+    return machine - trace[f"{axle}_friction_brake_w"] / wheel_speed
+
+
 def test_eq21_braking_split_follows_the_ratings_in_the_engine(leaf):
-    # DM-DA with 60 kW front and 20 kW rear: braking torque at the wheels splits 0.75 / 0.25
-    # wherever neither axle's machines are at their generating limit (no friction braking).
+    # DM-DA with 60 kW front and 20 kW rear: braking torque at the wheels splits 0.75 / 0.25,
+    # on the machines alone wherever neither is at its generating limit, and with the friction
+    # brakes' share included everywhere.
     design = evpt.default_design(leaf, "DM-DA", front_kw=60, rear_kw=20)
     trace = evpt.simulate(leaf, design, "nedc").trace
-    braking = trace[
-        (trace["wheel_torque_nm"] < -50)
-        & (trace["front_friction_brake_w"] == 0)
-        & (trace["rear_friction_brake_w"] == 0)
-    ]
-    assert len(braking) > 20
+    braking = trace[(trace["wheel_torque_nm"] < -50) & (trace["speed_kmh"] > 0)]
+    no_friction = (braking["front_friction_brake_w"] == 0) & (braking["rear_friction_brake_w"] == 0)
+    assert no_friction.sum() > 20 and (~no_friction).sum() > 0
     ratio, eta = leaf.case_study.gear_ratio, leaf.gearbox.efficiency
     front_wheel = braking["front_machine_torque_nm"] * ratio / eta  # inverse of eq. (5), braking
-    np.testing.assert_allclose(front_wheel / braking["wheel_torque_nm"], 0.75, rtol=1e-9)
-    assert (braking["front_share"] == 0.75).all()
+    np.testing.assert_allclose(
+        (front_wheel / braking["wheel_torque_nm"])[no_friction], 0.75, rtol=1e-9
+    )
+    for axle, share in (("front", 0.75), ("rear", 0.25)):
+        given = axle_wheel_torque_nm(leaf, braking, axle)
+        np.testing.assert_allclose(given / braking["wheel_torque_nm"], share, rtol=1e-9)
 
 
 def test_braking_front_bias_overrides_eq21_when_the_rear_is_larger(leaf):
     # 20 kW front, 60 kW rear: eq. (21) gives the front 0.25 of the braking torque; with the
-    # front bias of a braking-stability rule (0.5) the front takes half.
+    # front bias of a braking-stability rule (0.5) the front takes half: the front axle's
+    # machine and friction brakes together give that share of the wheels' braking torque.
     design = evpt.default_design(leaf, "DM-DA", front_kw=20, rear_kw=60)
-    printed = evpt.simulate(leaf, design, "nedc").trace
-    biased = evpt.simulate(
-        leaf.with_changes(simulation={"brake_min_front_share": 0.5}), design, "nedc"
-    ).trace
-    braking = printed["wheel_torque_nm"] < 0
-    assert (printed.loc[braking, "front_share"] == 0.25).all()
-    assert (biased.loc[braking, "front_share"] == 0.5).all()
+    biased_leaf = leaf.with_changes(simulation={"brake_min_front_share": 0.5})
+    for vehicle, share in ((leaf, 0.25), (biased_leaf, 0.5)):
+        trace = evpt.simulate(vehicle, design, "nedc").trace
+        braking = trace[(trace["wheel_torque_nm"] < -50) & (trace["speed_kmh"] > 0)]
+        assert len(braking) > 20
+        front = axle_wheel_torque_nm(vehicle, braking, "front")
+        np.testing.assert_allclose(front / braking["wheel_torque_nm"], share, rtol=1e-9)
 
 
 def test_regeneration_beyond_the_generating_envelope_goes_to_friction(leaf):
@@ -219,12 +242,191 @@ def test_regeneration_beyond_the_generating_envelope_goes_to_friction(leaf):
 
 
 def test_trace_summary_and_energy_balance(leaf):
+    # DM-DA over the urban CADC: at every step each axle's electric power less its machine
+    # loss, gearbox loss and friction braking is its share of the wheel power (eq. (6) and the
+    # inverse of eq. (5)); the battery gives the machines' power plus the auxiliaries'; and
+    # each machine's efficiency is its map's at the trace's torque and speed, eq. (7).
     design = evpt.default_design(leaf, "DM-DA")
     sim = evpt.simulate(leaf, design, "cadc_urban")
     trace = sim.trace
-    assert trace["front_share"].between(0, 1).all()
-    assert trace["front_machine_efficiency"].between(0, 1).all()
     assert (trace["status"] == "ok").all()
     assert sim.summary["feasible"]
+    assert trace["front_share"].between(0, 1).all()
+    axles = ("front", "rear")
+    wheel = sum(
+        trace[f"{a}_electric_power_w"]
+        - trace[f"{a}_machine_loss_w"]
+        - trace[f"{a}_gearbox_loss_w"]
+        - trace[f"{a}_friction_brake_w"]
+        for a in axles
+    )
+    scale = trace["wheel_power_w"].abs().max()
+    np.testing.assert_allclose(wheel, trace["wheel_power_w"], rtol=0, atol=1e-9 * scale)
+    electric = sum(trace[f"{a}_electric_power_w"] for a in axles)
+    np.testing.assert_allclose(
+        trace["battery_power_w"], electric + leaf.body.auxiliary_power_w, rtol=1e-12
+    )
+    m = leaf.central_map
+    peak = m.scaled(design.front.machine_kw).peak_torque_nm
+    for a in axles:
+        torque, speed = trace[f"{a}_machine_torque_nm"], trace[f"{a}_machine_speed_rad_s"]
+        motoring = (torque > 1.0) & (speed > 1.0)
+        assert motoring.sum() > 100
+        expected = m.efficiency(torque[motoring] * m.peak_torque_nm / peak, speed[motoring])
+        np.testing.assert_allclose(
+            trace.loc[motoring, f"{a}_machine_efficiency"], expected, rtol=1e-9
+        )
+        assert ((expected > 0.0) & (expected < 1.0)).all()
     with pytest.raises(evpt.EvptError, match="one design"):
         evpt.simulate(leaf, evpt.DesignBatch.from_designs([design, design]))
+
+
+def raw_trace(vehicle, design, cycle):
+    """The engine's raw trace of one design as named columns, and its run."""
+    inputs = engine_inputs(vehicle, evpt.DesignBatch.from_designs([design]))
+    raw, run_ = engine.trace_cycle(inputs, 0, cycle)
+    return dict(zip(engine.TRACE_COLUMNS, raw.T, strict=True)), run_, inputs
+
+
+@pytest.mark.parametrize("topo, driven", [("SM-SA", "front"), ("none/central", "rear")])
+def test_trace_columns_hold_what_their_names_say(leaf, topo, driven):
+    # Each trace column checked against another by physics, so that a column index the kernel
+    # writes to that is not the index of its name in TRACE_COLUMNS cannot pass.
+    cycle = evpt.load_cycle("wltc3b")
+    col, run_, inputs = raw_trace(leaf, evpt.default_design(leaf, topo), cycle)
+    assert run_.status[0] == engine.OK
+    dt = np.diff(cycle.time_s)
+    v_mean = cycle.steps()[0]
+    # SOC: eq. (12) step by step from the initial SOC, ending at the run's SOC.
+    soc = inputs.initial_soc[0] - np.cumsum(col["battery_current_a"] * dt) / inputs.capacity_c[0]
+    np.testing.assert_allclose(col["soc"], soc, rtol=1e-12)
+    assert col["soc"][-1] == run_.column("soc_end")[0]
+    assert (np.diff(col["soc"])[col["battery_power_w"][1:] > 0] < 0).all()  # driving drains
+    # Battery: P = (OCV - I R) I, terminal voltage and internal loss, eq. (8)-(13).
+    r = inputs.resistance_ohm[0]
+    np.testing.assert_allclose(col["terminal_v"], col["ocv_v"] - col["battery_current_a"] * r)
+    np.testing.assert_allclose(col["battery_power_w"], col["terminal_v"] * col["battery_current_a"])
+    np.testing.assert_allclose(col["battery_loss_w"], col["battery_current_a"] ** 2 * r)
+    assert ((col["ocv_v"] > 300) & (col["ocv_v"] < 420)).all()  # 96 cells of 3-4.3 V
+    # Road load and wheels, eq. (1)-(3).
+    np.testing.assert_allclose(col["wheel_power_w"], col["force_n"] * v_mean, atol=1e-9)
+    np.testing.assert_allclose(col["wheel_torque_nm"], col["force_n"] * leaf.body.wheel_radius_m)
+    # The split: all of the torque on the driven axle, nothing in the other's columns.
+    assert (col["front_share"] == (1.0 if driven == "front" else 0.0)).all()
+    idle = "rear" if driven == "front" else "front"
+    for name in [c for c in engine.TRACE_COLUMNS if c.startswith(f"{idle}_")]:
+        assert (col[name] == 0.0).all(), name
+    # Machine speed, eq. (4), and electric power = shaft power + loss, eq. (6).
+    w_wheel = v_mean / leaf.body.wheel_radius_m
+    speed = col[f"{driven}_machine_speed_rad_s"]
+    np.testing.assert_allclose(speed, w_wheel * leaf.case_study.gear_ratio, rtol=1e-12)
+    shaft = col[f"{driven}_machine_torque_nm"] * speed
+    np.testing.assert_allclose(
+        col[f"{driven}_electric_power_w"], shaft + col[f"{driven}_machine_loss_w"], atol=1e-6
+    )
+    loss = col[f"{driven}_machine_loss_w"]
+    assert (loss >= 0).all() and (loss[speed > 1.0] > 0).all()
+    assert (col[f"{driven}_gearbox_loss_w"] >= 0).all()
+    assert (col["status"] == engine.OK).all()
+
+
+def test_trace_status_column_carries_the_failure_at_its_step(leaf):
+    # A 20 kW SM-SA machine cannot give the CADC's hardest accelerations: the trace's status
+    # is OK up to the run's first failing step, and the run's failure code at that step.
+    cycle = evpt.load_cycle("cadc")
+    col, run_, _ = raw_trace(leaf, evpt.default_design(leaf, "SM-SA", total_kw=20), cycle)
+    assert run_.status[0] == engine.TORQUE
+    k = run_.fail_step[0]
+    assert k > 0
+    assert (col["status"][:k] == engine.OK).all()
+    assert col["status"][k] == engine.TORQUE
+    assert set(np.unique(col["status"])) == {engine.OK, engine.TORQUE}
+    # At a failing step the machine sits on its motoring envelope (the limit applied).
+    m = leaf.central_map
+    peak = m.scaled(20.0).peak_torque_nm
+    limit = envelope_torque_nm(
+        m.envelope_motoring, col["front_machine_speed_rad_s"][k], peak, m.max_speed_rad_s
+    )
+    assert col["front_machine_torque_nm"][k] == pytest.approx(limit, rel=1e-12)
+    assert run_.column("fail_limit")[0] == pytest.approx(limit, rel=1e-12)
+
+
+def kernel_record_types():
+    return [
+        records.Designs,
+        records.MachineMaps,
+        records.BatteryArrays,
+        records.AccelRun,
+        records.CycleSteps,
+        records.CycleOutputs,
+        records.AccelOutputs,
+        torque_split.AxleMachines,
+        torque_split.SplitSearch,
+    ]
+
+
+def test_every_record_field_is_the_engine_input_of_its_name(leaf):
+    # `pack` fills each field of each record with the EngineInputs field of the same name (the
+    # very object), and every EngineInputs field goes to exactly one record: no two fields of
+    # a record can trade places, however alike their types.
+    batch = evpt.DesignBatch.from_designs(
+        [evpt.default_design(leaf, t) for t in ("SM-SA", "DM-DA", "IWM-DA")]
+    )
+    inputs = engine_inputs(leaf, batch)
+    packed = inputs_module.pack(inputs)
+    placed = []
+    for record in packed:
+        for name in record._fields:
+            assert getattr(record, name) is getattr(inputs, name), name
+            placed.append(name)
+    names = [f.name for f in dataclasses.fields(engine.EngineInputs)]
+    assert sorted(placed) == sorted(names)
+    # No two records a kernel takes share a field name, so that one given for another does not
+    # compile (test_a_record_in_the_wrong_place_does_not_compile).
+    cycle_kernel_records = [
+        records.Designs,
+        records.MachineMaps,
+        records.BatteryArrays,
+        torque_split.SplitSearch,
+        records.CycleSteps,
+        records.CycleOutputs,
+    ]
+    accel_kernel_records = [records.Designs, records.MachineMaps, records.AccelRun]
+    for kinds in (cycle_kernel_records, [*accel_kernel_records, records.AccelOutputs]):
+        fields = [name for kind in kinds for name in kind._fields]
+        assert len(fields) == len(set(fields))
+    # The per-design fields (those `subset` cuts) are those with one entry per design.
+    per_design = {n for n in names if np.ndim(getattr(inputs, n)) and len(getattr(inputs, n)) == 3}
+    assert per_design == set(engine.PER_DESIGN_FIELDS)
+
+
+def test_records_are_built_by_field_name_only_in_their_one_place():
+    # Every call of a record type in the package names its fields (no positional arguments),
+    # and only inputs.py (from Python) and records.axle_machines (in the kernels) build them.
+    kinds = {kind.__name__ for kind in kernel_record_types()} | {"KernelInputs"}
+    package = Path(evpt.__file__).parent
+    builders = set()
+    for path in sorted(package.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if not isinstance(node, ast.Call):
+                continue
+            func = node.func
+            name = func.id if isinstance(func, ast.Name) else getattr(func, "attr", None)
+            if name in kinds:
+                where = f"{path.relative_to(package)}:{node.lineno}"
+                assert not node.args, f"{where} builds {name} from positional arguments"
+                builders.add(str(path.relative_to(package)))
+    assert builders == {"engine/inputs.py", "engine/records.py"}
+
+
+def test_a_record_in_the_wrong_place_does_not_compile(leaf):
+    inputs = engine_inputs(
+        leaf, evpt.DesignBatch.from_designs([evpt.default_design(leaf, "SM-SA")])
+    )
+    packed = inputs_module.pack(inputs)
+    steps = inputs_module.cycle_steps(evpt.load_cycle("nedc"))
+    out = inputs_module.cycle_outputs(1)
+    with pytest.raises(numba.core.errors.TypingError):
+        cycle_kernel.simulate_batch(
+            packed.designs, packed.battery, packed.maps, packed.split, steps, out
+        )

@@ -11,6 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from evpowertrain.model.torque_split import (
+    AxleMachines,
+    SplitSearch,
     axle_capacity_nm,
     axle_traction_power_w,
     best_front_share,
@@ -31,12 +33,22 @@ QUADRATIC = grid(0.01 * TAU**2)  # 0.01 tau^2 x 10 kW = 100 tau^2 W
 LINEAR = grid(0.02 * np.abs(TAU))  # 200 |tau| W
 
 
-def axle(loss, machines=1, ratio=1.0, eta=1.0):
-    return (machines, ratio, eta, PEAK, W_MAX, loss)
+def axle(loss=ZERO, machines=1, ratio=1.0, eta=1.0, peak=PEAK, max_speed=W_MAX):
+    return AxleMachines(
+        machines=machines,
+        ratio=ratio,
+        efficiency=eta,
+        peak_torque_nm=peak,
+        max_speed_rad_s=max_speed,
+        loss=loss,
+        motoring=FLAT,
+        generating=-FLAT,
+    )
 
 
 def split(torque, speed, cap_f, cap_r, front, rear, steps=21, refine=0):
-    return best_front_share(torque, speed, cap_f, cap_r, steps, refine, *front, *rear)
+    search = SplitSearch(split_steps=steps, split_refine=refine)
+    return best_front_share(torque, speed, cap_f, cap_r, search, front, rear)
 
 
 def test_eq21_brake_split_follows_ratings():
@@ -47,17 +59,19 @@ def test_eq21_brake_split_follows_ratings():
 
 def test_axle_capacity():
     # Central: 1 x 280 N m x 8 x 0.97 = 2172.8 N m at the wheels; in-wheel: 2 x 700 = 1400 N m.
-    assert axle_capacity_nm(10.0, 1, 8.0, 0.97, 280.0, 1100.0, FLAT) == pytest.approx(2172.8)
-    assert axle_capacity_nm(10.0, 2, 1.0, 1.0, 700.0, 210.0, FLAT) == pytest.approx(1400.0)
+    central = axle(ratio=8.0, eta=0.97, peak=280.0, max_speed=1100.0)
+    in_wheel = axle(machines=2, peak=700.0, max_speed=210.0)
+    assert axle_capacity_nm(10.0, central) == pytest.approx(2172.8)
+    assert axle_capacity_nm(10.0, in_wheel) == pytest.approx(1400.0)
     # Above the machine's speed limit (140 x 8 = 1120 > 1100 rad/s) there is none.
-    assert axle_capacity_nm(140.0, 1, 8.0, 0.97, 280.0, 1100.0, FLAT) == 0.0
+    assert axle_capacity_nm(140.0, central) == 0.0
 
 
 def test_eq16_to_19_axle_power_is_wheel_power_without_losses():
     # Wheel torque 1000 N m at 20 rad/s split 0.6 / 0.4 over ratios 8 and 6: each machine's
     # T_M w_M equals its wheel power (eq. 17), 12 kW + 8 kW = T_w w_w = 20 kW.
-    front = axle_traction_power_w(600.0, 20.0, 1, 8.0, 1.0, 280.0, 1100.0, ZERO)
-    rear = axle_traction_power_w(400.0, 20.0, 1, 6.0, 1.0, 280.0, 1100.0, ZERO)
+    front = axle_traction_power_w(600.0, 20.0, axle(ratio=8.0, peak=280.0, max_speed=1100.0))
+    rear = axle_traction_power_w(400.0, 20.0, axle(ratio=6.0, peak=280.0, max_speed=1100.0))
     assert front == pytest.approx(12000.0)
     assert rear == pytest.approx(8000.0)
 
@@ -66,7 +80,8 @@ def test_axle_power_with_gearbox_and_machine_loss():
     # 1000 N m at 10 rad/s through 8:1 at 97 %: shaft 10000 / 0.97 = 10309.28 W; a constant
     # normalised loss 0.001 x 280 N m x 1100 rad/s = 308 W; total 10617.28 W.
     const = np.full((3, 41), 0.001)
-    power = axle_traction_power_w(1000.0, 10.0, 1, 8.0, 0.97, 280.0, 1100.0, const)
+    central = axle(const, ratio=8.0, eta=0.97, peak=280.0, max_speed=1100.0)
+    power = axle_traction_power_w(1000.0, 10.0, central)
     assert power == pytest.approx(10617.28, rel=1e-6)
 
 

@@ -5,12 +5,18 @@ The split s is the front axle's share of the total wheel torque (T_front = s T_w
 T_rear = (1 - s) T_w). The paper writes it per machine with w_M = w_w / G (eq. (17)-(19)),
 which contradicts eq. (4); at the wheels the two forms are the same problem, and this one needs
 no gear ratio convention.
+
+An axle's machines reach these functions as one `AxleMachines` record, and the search settings
+as one `SplitSearch` record (numba-compatible NamedTuples), so that the front and rear axles'
+numbers cannot be mixed up in a long argument list.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+import numpy as np
 from numba import njit
 
 from evpowertrain.model.gearbox import machine_speed_rad_s, machine_torque_nm
@@ -23,6 +29,30 @@ from evpowertrain.model.motor_map import (
 )
 
 
+class AxleMachines(NamedTuple):
+    """The machines of one axle as the split sees them: `machines` equal machines (0: the axle
+    is not driven) behind a gear `ratio` of `efficiency` (0-1), each with `peak_torque_nm`
+    (N m) up to `max_speed_rad_s` (rad/s), a normalised `loss` grid and normalised `motoring`
+    and `generating` envelopes (see motor_map.py)."""
+
+    machines: int
+    ratio: float
+    efficiency: float
+    peak_torque_nm: float
+    max_speed_rad_s: float
+    loss: np.ndarray
+    motoring: np.ndarray
+    generating: np.ndarray
+
+
+class SplitSearch(NamedTuple):
+    """How eq. (20) is solved: `split_steps` evenly spaced shares, then `split_refine`
+    golden-section steps around the best of them."""
+
+    split_steps: int
+    split_refine: int
+
+
 @njit(cache=True)
 def brake_front_share(front_rating_kw, rear_rating_kw):
     """Eq. (21): T_SB = phi_F / (phi_F + phi_R), the front share of braking torque."""
@@ -30,74 +60,45 @@ def brake_front_share(front_rating_kw, rear_rating_kw):
 
 
 @njit(cache=True)
-def axle_traction_power_w(
-    wheel_torque, wheel_speed, machines, ratio, efficiency, peak_torque, max_speed, loss
-):
+def axle_traction_power_w(wheel_torque, wheel_speed, axle):
     """Electrical power (W) of an axle's machines giving `wheel_torque` >= 0 (N m) at
-    `wheel_speed` (rad/s): each of `machines` machines takes an equal share, eq. (4)-(6)."""
-    speed = machine_speed_rad_s(wheel_speed, ratio)
-    torque = machine_torque_nm(wheel_torque / machines, ratio, efficiency)
-    lookup_speed = min(speed, max_speed)
-    return machines * electric_power_w(
-        torque, speed, machine_loss_w(loss, torque, lookup_speed, peak_torque, max_speed)
+    `wheel_speed` (rad/s): each of the axle's machines takes an equal share, eq. (4)-(6)."""
+    speed = machine_speed_rad_s(wheel_speed, axle.ratio)
+    torque = machine_torque_nm(wheel_torque / axle.machines, axle.ratio, axle.efficiency)
+    lookup_speed = min(speed, axle.max_speed_rad_s)
+    loss = machine_loss_w(
+        axle.loss, torque, lookup_speed, axle.peak_torque_nm, axle.max_speed_rad_s
     )
+    return axle.machines * electric_power_w(torque, speed, loss)
 
 
 @njit(cache=True)
-def axle_capacity_nm(wheel_speed, machines, ratio, efficiency, peak_torque, max_speed, envelope):
+def axle_capacity_nm(wheel_speed, axle):
     """Largest wheel torque (N m) an axle's machines can give at `wheel_speed` (rad/s)."""
-    speed = machine_speed_rad_s(wheel_speed, ratio)
-    return (
-        machines * envelope_torque_nm(envelope, speed, peak_torque, max_speed) * ratio * efficiency
-    )
+    speed = machine_speed_rad_s(wheel_speed, axle.ratio)
+    limit = envelope_torque_nm(axle.motoring, speed, axle.peak_torque_nm, axle.max_speed_rad_s)
+    return axle.machines * limit * axle.ratio * axle.efficiency
 
 
 GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 
 
 @njit(cache=True)
-def best_front_share(
-    wheel_torque,
-    wheel_speed,
-    cap_front,
-    cap_rear,
-    steps,
-    refine,
-    n_f,
-    g_f,
-    e_f,
-    tp_f,
-    wm_f,
-    loss_f,
-    n_r,
-    g_r,
-    e_r,
-    tp_r,
-    wm_r,
-    loss_r,
-):
+def best_front_share(wheel_torque, wheel_speed, cap_front, cap_rear, search, front, rear):
     """Eq. (20): the front share s that minimises the machines' input power.
 
-    Searches the feasible interval [max(0, 1 - cap_rear/T), min(1, cap_front/T)], so the
-    result never exceeds either axle's envelope: `steps` evenly spaced shares, then `refine`
+    `front` and `rear` are the axles' `AxleMachines`, `cap_front` and `cap_rear` their
+    capacities (N m at the wheels, `axle_capacity_nm`). Searches the feasible interval
+    [max(0, 1 - cap_rear/T), min(1, cap_front/T)], so the result never exceeds either axle's
+    envelope: `search.split_steps` evenly spaced shares, then `search.split_refine`
     golden-section steps within one spacing either side of the best of them (the paper does
     not say how it solves eq. (20)). Returns (share, input power W, feasible); when no share
     is feasible it returns the share that loads both axles to the same fraction of their
     capacity.
     """
-    # Only torque changes with the split: find each machine's map rows once, and write each
-    # axle's torque-grid coordinate as a linear function of the share (no division per try).
-    w_f = wheel_speed * g_f
-    w_r = wheel_speed * g_r
-    i_f, fx_f = speed_cell(loss_f, min(w_f, wm_f), wm_f)
-    i_r, fx_r = speed_cell(loss_r, min(w_r, wm_r), wm_r)
-    half_f = 0.5 * (loss_f.shape[1] - 1)
-    half_r = 0.5 * (loss_r.shape[1] - 1)
-    slope_f = wheel_torque / (n_f * g_f * e_f) / tp_f * half_f  # eq. (5) per machine, driving
-    slope_r = wheel_torque / (n_r * g_r * e_r) / tp_r * half_r
-    wheel_power = wheel_torque * wheel_speed
-    axle_f = (wheel_power / e_f, half_f, slope_f, n_f * tp_f * wm_f, loss_f, i_f, fx_f)
-    axle_r = (wheel_power / e_r, half_r, slope_r, n_r * tp_r * wm_r, loss_r, i_r, fx_r)
+    steps, refine = search.split_steps, search.split_refine
+    axle_f = _split_coefficients(wheel_torque, wheel_speed, front)
+    axle_r = _split_coefficients(wheel_torque, wheel_speed, rear)
     lo = max(0.0, 1.0 - cap_rear / wheel_torque)
     hi = min(1.0, cap_front / wheel_torque)
     if lo > hi:
@@ -140,10 +141,25 @@ def best_front_share(
 
 
 @njit(cache=True)
+def _split_coefficients(wheel_torque, wheel_speed, axle):
+    """One axle's per-step coefficients for `_axle_power`. Only torque changes with the split:
+    find the machine's map row once, and write its torque-grid coordinate as a linear
+    function of the share (no division per try)."""
+    n, ratio, eta = axle.machines, axle.ratio, axle.efficiency
+    peak, max_speed, loss = axle.peak_torque_nm, axle.max_speed_rad_s, axle.loss
+    w = wheel_speed * ratio
+    i, fx = speed_cell(loss, min(w, max_speed), max_speed)
+    half = 0.5 * (loss.shape[1] - 1)
+    slope = wheel_torque / (n * ratio * eta) / peak * half  # eq. (5) per machine, driving
+    wheel_power = wheel_torque * wheel_speed
+    return (wheel_power / eta, half, slope, n * peak * max_speed, loss, i, fx)
+
+
+@njit(cache=True)
 def _split_power(share, axle_f, axle_r):
     """Input power (W) of both axles' machines at front share `share`: shaft power (wheel power
     over gearbox efficiency) plus the machines' loss, the same sum as `axle_traction_power_w`
-    over the two axles, from the per-step coefficients that `best_front_share` prepares."""
+    over the two axles, from the per-step coefficients of `_split_coefficients`."""
     return _axle_power(share, axle_f) + _axle_power(1.0 - share, axle_r)
 
 

@@ -1,0 +1,75 @@
+"""The 0-100 km/h run, eq. (27)-(30): T = integral from 0 to V of M / f_w(v) dv."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from evpowertrain.engine.columns import OK, SPEED, TORQUE
+from evpowertrain.engine.cycle_kernel import overspeed
+from evpowertrain.engine.inputs import EngineInputs, accel_outputs, pack
+from evpowertrain.engine.records import axle_machines
+from evpowertrain.model.torque_split import axle_capacity_nm
+
+
+def accel_time(inputs: EngineInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (30) for every design: (time to the target speed s, status, speed reached m/s).
+
+    Status is OK, or SPEED / TORQUE where the target cannot be reached (time is inf).
+    """
+    out = accel_outputs(len(inputs))
+    records = pack(inputs)
+    accel_batch(records.designs, records.maps, records.accel, out)
+    return out.time_s, out.status, out.reached_mps
+
+
+@njit(parallel=True, cache=True)
+def accel_batch(designs, maps, accel, out):
+    """Eq. (30) for every design, in parallel; fills `out`."""
+    for d in prange(designs.mass_kg.shape[0]):
+        accel_design(d, designs, maps, accel, out)
+
+
+@njit(cache=True)
+def accel_design(d, designs, maps, accel, out):
+    """Eq. (27)-(30) for design d: T = integral from 0 to V of M / f_w(v) dv, trapezoid rule
+    over `accel.accel_steps` intervals, with f_w the machines' envelope at the wheels
+    less rolling and air drag; fills out.time_s[d], out.status[d], out.reached_mps[d]."""
+    rho, g = designs.air_density, designs.gravity
+    target, steps = accel.accel_target_mps, accel.accel_steps
+    time_s, status, reached = out.time_s, out.status, out.reached_mps
+    mass, radius = designs.mass_kg[d], designs.wheel_radius_m[d]
+    crr, cda = designs.crr[d], designs.cda_m2[d]
+    front, rear = axle_machines(designs, maps, d, 0), axle_machines(designs, maps, d, 1)
+    total = 0.0
+    previous = 0.0
+    status[d] = OK
+    for i in range(steps + 1):
+        v = target * i / steps
+        w_wheel = v / radius
+        force = -(mass * g * crr + 0.5 * rho * cda * v * v)
+        # Front, then rear, written out: a record picked at run time (`front if a == 0 else
+        # rear`) or handed on through a helper costs numba reference counting at every step.
+        if front.machines > 0:
+            if overspeed(w_wheel * front.ratio, front.max_speed_rad_s):
+                status[d] = SPEED
+            force += axle_capacity_nm(w_wheel, front) / radius
+        if rear.machines > 0:
+            if overspeed(w_wheel * rear.ratio, rear.max_speed_rad_s):
+                status[d] = SPEED
+            force += axle_capacity_nm(w_wheel, rear) / radius
+        if status[d] == OK and force <= 0.0:
+            status[d] = TORQUE
+        if status[d] != OK:
+            time_s[d] = math.inf
+            reached[d] = v
+            break
+        integrand = mass / force  # eq. (28)
+        if i > 0:
+            total += 0.5 * (integrand + previous) * (target / steps)
+        previous = integrand
+    if status[d] == OK:
+        time_s[d] = total
+        reached[d] = target

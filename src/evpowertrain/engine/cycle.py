@@ -1,0 +1,51 @@
+"""Designs over a drive cycle: `run_cycle` for a batch, `trace_cycle` for one design's steps."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from evpowertrain.engine.columns import RESULT_COLUMNS
+from evpowertrain.engine.cycle_kernel import simulate_batch
+from evpowertrain.engine.inputs import EngineInputs, cycle_outputs, cycle_steps, pack
+from evpowertrain.engine.records import CycleOutputs
+from evpowertrain.model.cycles import Cycle
+
+
+@dataclass(frozen=True, eq=False)
+class CycleRun:
+    """Result of `run_cycle`: `values` (n, len(RESULT_COLUMNS)), `status` (n,) and the first
+    failing step `fail_step` (n,), -1 where none."""
+
+    cycle: Cycle
+    values: np.ndarray
+    status: np.ndarray
+    fail_step: np.ndarray
+
+    @classmethod
+    def of(cls, cycle: Cycle, out: CycleOutputs) -> CycleRun:
+        return cls(cycle, out.values, out.status, out.fail_step)
+
+    def column(self, name: str) -> np.ndarray:
+        return self.values[:, RESULT_COLUMNS.index(name)]
+
+
+def run_cycle(inputs: EngineInputs, cycle: Cycle) -> CycleRun:
+    """Simulate every design of `inputs` over `cycle`."""
+    return CycleRun.of(cycle, _simulate(inputs, cycle, cycle_outputs(len(inputs))))
+
+
+def trace_cycle(inputs: EngineInputs, design: int, cycle: Cycle) -> tuple[np.ndarray, CycleRun]:
+    """Simulate one design with a full per-step trace (steps x len(TRACE_COLUMNS))."""
+    out = cycle_outputs(1, trace_steps=cycle.time_s.size - 1)
+    _simulate(inputs.subset([design]), cycle, out)
+    return out.trace, CycleRun.of(cycle, out)
+
+
+def _simulate(inputs: EngineInputs, cycle: Cycle, out: CycleOutputs) -> CycleOutputs:
+    """Run the cycle kernel on `inputs` into `out` (a trace needs a batch of one design)."""
+    records = pack(inputs)
+    steps = cycle_steps(cycle)
+    simulate_batch(records.designs, records.maps, records.battery, records.split, steps, out)
+    return out
