@@ -3,6 +3,7 @@ columns by name, and kernel records built by field name."""
 
 import ast
 import dataclasses
+import pickle
 from pathlib import Path
 
 import numba
@@ -14,7 +15,6 @@ from hypothesis import strategies as st
 import evpowertrain as evpt
 from evpowertrain import engine
 from evpowertrain.engine import cycle_kernel, records
-from evpowertrain.engine import inputs as inputs_module
 from evpowertrain.evaluation import engine_inputs
 from evpowertrain.model import torque_split
 from evpowertrain.model.cycles import KMH_PER_MPS
@@ -30,17 +30,11 @@ TOPOLOGIES = [
     "in-wheel/central",
     "none/in-wheel",
 ]
-LOSS_TERMS = [
-    "kinetic_j",
-    "potential_j",
-    "rolling_j",
-    "aero_j",
-    "gearbox_j",
-    "machine_j",
-    "battery_j",
-    "friction_j",
-    "auxiliary_j",
-]
+# Every energy the cells give (J) ends in one of these: every energy column but the cells' and
+# the terminals' own. All but the stored energies are losses (>= 0).
+BATTERY_SIDE = ("cells_j", "terminal_j")
+LOSS_TERMS = [c for c in engine.RESULT_COLUMNS if c.endswith("_j") and c not in BATTERY_SIDE]
+STORED = ("kinetic_j", "potential_j")
 
 
 @st.composite
@@ -90,7 +84,7 @@ def test_energy_drawn_from_cells_equals_every_loss_plus_stored_energy(
     cells = result.column("cells_j")[0]
     scale = abs(cells) + sum(abs(t) for t in terms)
     assert abs(cells - sum(terms)) <= 1e-6 * scale
-    for name in LOSS_TERMS[2:]:  # every loss is a loss
+    for name in set(LOSS_TERMS) - set(STORED):  # every loss is a loss
         assert result.column(name)[0] >= 0.0, name
     # Kinetic term is the change of kinetic energy of the trace.
     mass = engine_inputs(vehicle, evpt.DesignBatch.from_designs([design])).mass_kg[0]
@@ -373,7 +367,7 @@ def test_every_record_field_is_the_engine_input_of_its_name(leaf):
         [evpt.default_design(leaf, t) for t in ("SM-SA", "DM-DA", "IWM-DA")]
     )
     inputs = engine_inputs(leaf, batch)
-    packed = inputs_module.pack(inputs)
+    packed = records.pack(inputs)
     placed = []
     for record in packed:
         for name in record._fields:
@@ -402,7 +396,7 @@ def test_every_record_field_is_the_engine_input_of_its_name(leaf):
 
 def test_records_are_built_by_field_name_only_in_their_one_place():
     # Every call of a record type in the package names its fields (no positional arguments),
-    # and only inputs.py (from Python) and records.axle_machines (in the kernels) build them.
+    # and only records.py builds them (from Python, and in the kernels' `axle_machines`).
     kinds = {kind.__name__ for kind in kernel_record_types()} | {"KernelInputs"}
     package = Path(evpt.__file__).parent
     builders = set()
@@ -416,17 +410,33 @@ def test_records_are_built_by_field_name_only_in_their_one_place():
                 where = f"{path.relative_to(package)}:{node.lineno}"
                 assert not node.args, f"{where} builds {name} from positional arguments"
                 builders.add(str(path.relative_to(package)))
-    assert builders == {"engine/inputs.py", "engine/records.py"}
+    assert builders == {"engine/records.py"}
 
 
 def test_a_record_in_the_wrong_place_does_not_compile(leaf):
     inputs = engine_inputs(
         leaf, evpt.DesignBatch.from_designs([evpt.default_design(leaf, "SM-SA")])
     )
-    packed = inputs_module.pack(inputs)
-    steps = inputs_module.cycle_steps(evpt.load_cycle("nedc"))
-    out = inputs_module.cycle_outputs(1)
+    packed = records.pack(inputs)
+    steps = records.cycle_steps(evpt.load_cycle("nedc"))
+    out = records.cycle_outputs(1)
     with pytest.raises(numba.core.errors.TypingError):
         cycle_kernel.simulate_batch(
             packed.designs, packed.battery, packed.maps, packed.split, steps, out
         )
+
+
+def test_inputs_and_their_records_pickle(leaf):
+    # The batch engine is a pure function of picklable inputs (a process pool or Dask task
+    # can be handed them); the records are plain named tuples of the same arrays.
+    inputs = engine_inputs(
+        leaf, evpt.DesignBatch.from_designs([evpt.default_design(leaf, "DM-DA")])
+    )
+    again = pickle.loads(pickle.dumps(inputs))
+    cycle = evpt.load_cycle("nedc")
+    np.testing.assert_array_equal(
+        engine.run_cycle(again, cycle).values, engine.run_cycle(inputs, cycle).values
+    )
+    packed = pickle.loads(pickle.dumps(records.pack(inputs)))
+    assert type(packed.designs) is records.Designs
+    np.testing.assert_array_equal(packed.designs.gear_ratio, inputs.gear_ratio)

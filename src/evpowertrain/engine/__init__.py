@@ -7,8 +7,9 @@ it any number of designs. Designs run in parallel over the machine's cores.
 One concept a module:
 
 - `columns`: status codes and the names (and so the indices) of result and trace columns;
-- `inputs`: `EngineInputs`, and the one place where the kernels' records are built;
-- `records`: those records, numba-compatible NamedTuples;
+- `inputs`: `EngineInputs`, every input declared once with the kernel record it goes to;
+- `records`: the kernels' records (numba-compatible NamedTuples), and the one place they are
+  built, by field name;
 - `cycle_kernel`: the cycle simulation, eq. (1)-(21) and (8)-(13), step by step;
 - `cycle`: `run_cycle`, `trace_cycle` and their result `CycleRun`;
 - `accel`: the 0-100 km/h run, eq. (27)-(30).

@@ -9,8 +9,8 @@ from numba import njit, prange
 
 from evpowertrain.engine.columns import OK, SPEED, TORQUE
 from evpowertrain.engine.cycle_kernel import overspeed
-from evpowertrain.engine.inputs import EngineInputs, accel_outputs, pack
-from evpowertrain.engine.records import axle_machines
+from evpowertrain.engine.inputs import EngineInputs
+from evpowertrain.engine.records import accel_outputs, axle_machines, pack
 from evpowertrain.model.torque_split import axle_capacity_nm
 
 

@@ -8,8 +8,8 @@ import numpy as np
 
 from evpowertrain.engine.columns import RESULT_COLUMNS
 from evpowertrain.engine.cycle_kernel import simulate_batch
-from evpowertrain.engine.inputs import EngineInputs, cycle_outputs, cycle_steps, pack
-from evpowertrain.engine.records import CycleOutputs
+from evpowertrain.engine.inputs import EngineInputs
+from evpowertrain.engine.records import CycleOutputs, cycle_outputs, cycle_steps, pack
 from evpowertrain.model.cycles import Cycle
 
 

@@ -1,69 +1,68 @@
-"""The engine's inputs (`EngineInputs`, Python side) and the one place where kernel records
-are built from them, from a cycle, and for the outputs.
+"""The engine's inputs, `EngineInputs`: every array and number the kernels read, declared once.
 
-Records are built by field name only: a record field takes the `EngineInputs` field of the
-same name (`_by_name`), or a keyword argument; a test checks both.
+Each field names the kernel record it travels in (`records.py` builds the records from these
+tags, by field name), and whether it has one entry per design (what `subset` cuts).
 """
 
 from __future__ import annotations
 
-import inspect
-from collections.abc import Callable
-from dataclasses import dataclass, replace
-from functools import cache
-from typing import Any, TypeVar
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
 
 import numpy as np
 
-from evpowertrain.engine.columns import RESULT_COLUMNS, TRACE_COLUMNS
-from evpowertrain.engine.records import (
-    AccelOutputs,
-    AccelRun,
-    BatteryArrays,
-    CycleOutputs,
-    CycleSteps,
-    Designs,
-    KernelInputs,
-    MachineMaps,
-)
-from evpowertrain.model.cycles import Cycle
-from evpowertrain.model.torque_split import SplitSearch
+
+def _tag(record: str, per_design: bool = False) -> dict[str, Any]:
+    return {"record": record, "per_design": per_design}
+
+
+# Field tags: the kernel record a field goes to, and whether it has an entry per design.
+DESIGN = _tag("Designs", per_design=True)
+SHARED = _tag("Designs")
+MAPS = _tag("MachineMaps")
+BATTERY = _tag("BatteryArrays", per_design=True)
+CELL = _tag("BatteryArrays")
+SPLIT = _tag("SplitSearch")
+ACCEL = _tag("AccelRun")
 
 
 @dataclass(frozen=True, eq=False)
 class EngineInputs:
-    """Everything the engine needs, as arrays over n designs (axle arrays are (n, 2)).
+    """Everything the engine needs, as arrays over n designs (axle arrays are (n, 2), axle 0
+    the front).
 
     Units: kg, m, m^2, W, N m, rad/s, C (coulomb), Ohm. `map_id` indexes `loss_maps`,
-    `envelope_motoring` and `envelope_generating` (normalised maps, see motor_map.py).
+    `envelope_motoring` and `envelope_generating` (normalised maps, see motor_map.py);
+    `machines` is the count per axle (0: not driven); `brake_front_share` is the front's
+    share of braking torque, eq. (21).
     """
 
-    mass_kg: np.ndarray
-    crr: np.ndarray
-    cda_m2: np.ndarray
-    wheel_radius_m: np.ndarray
-    auxiliary_w: np.ndarray
-    air_density: float
-    gravity: float
-    machines: np.ndarray
-    gear_ratio: np.ndarray
-    gear_efficiency: np.ndarray
-    peak_torque_nm: np.ndarray
-    max_speed_rad_s: np.ndarray
-    map_id: np.ndarray
-    brake_front_share: np.ndarray
-    loss_maps: np.ndarray
-    envelope_motoring: np.ndarray
-    envelope_generating: np.ndarray
-    cells_series: np.ndarray
-    capacity_c: np.ndarray
-    resistance_ohm: np.ndarray
-    initial_soc: np.ndarray
-    ocv_table: np.ndarray
-    split_steps: int
-    split_refine: int
-    accel_target_mps: float
-    accel_steps: int
+    mass_kg: np.ndarray = field(metadata=DESIGN)
+    crr: np.ndarray = field(metadata=DESIGN)
+    cda_m2: np.ndarray = field(metadata=DESIGN)
+    wheel_radius_m: np.ndarray = field(metadata=DESIGN)
+    auxiliary_w: np.ndarray = field(metadata=DESIGN)
+    air_density: float = field(metadata=SHARED)  # kg/m^3
+    gravity: float = field(metadata=SHARED)  # m/s^2
+    machines: np.ndarray = field(metadata=DESIGN)
+    gear_ratio: np.ndarray = field(metadata=DESIGN)
+    gear_efficiency: np.ndarray = field(metadata=DESIGN)
+    peak_torque_nm: np.ndarray = field(metadata=DESIGN)
+    max_speed_rad_s: np.ndarray = field(metadata=DESIGN)
+    map_id: np.ndarray = field(metadata=DESIGN)
+    brake_front_share: np.ndarray = field(metadata=DESIGN)
+    loss_maps: np.ndarray = field(metadata=MAPS)  # (maps, speed, torque)
+    envelope_motoring: np.ndarray = field(metadata=MAPS)  # (maps, speed)
+    envelope_generating: np.ndarray = field(metadata=MAPS)  # (maps, speed)
+    cells_series: np.ndarray = field(metadata=BATTERY)
+    capacity_c: np.ndarray = field(metadata=BATTERY)
+    resistance_ohm: np.ndarray = field(metadata=BATTERY)
+    initial_soc: np.ndarray = field(metadata=BATTERY)
+    ocv_table: np.ndarray = field(metadata=CELL)  # cell OCV (V) on a uniform SOC grid
+    split_steps: int = field(metadata=SPLIT)
+    split_refine: int = field(metadata=SPLIT)
+    accel_target_mps: float = field(metadata=ACCEL)
+    accel_steps: int = field(metadata=ACCEL)
 
     def __len__(self) -> int:
         return self.mass_kg.shape[0]
@@ -77,81 +76,10 @@ class EngineInputs:
         return replace(self, **cut)
 
 
+def fields_of(record: str) -> tuple[str, ...]:
+    """The names of the `EngineInputs` fields that go to kernel record `record`, in order."""
+    return tuple(f.name for f in fields(EngineInputs) if f.metadata["record"] == record)
+
+
 # The fields of `EngineInputs` with one entry (or row) per design.
-PER_DESIGN_FIELDS = (
-    "mass_kg",
-    "crr",
-    "cda_m2",
-    "wheel_radius_m",
-    "auxiliary_w",
-    "machines",
-    "gear_ratio",
-    "gear_efficiency",
-    "peak_torque_nm",
-    "max_speed_rad_s",
-    "map_id",
-    "brake_front_share",
-    "cells_series",
-    "capacity_c",
-    "resistance_ohm",
-    "initial_soc",
-)
-
-
-R = TypeVar("R")
-
-
-@cache
-def _field_names(record: Callable[..., Any]) -> tuple[str, ...]:
-    return tuple(inspect.signature(record).parameters)
-
-
-def _by_name(record: Callable[..., R], source: EngineInputs) -> R:
-    """A record whose every field is the field of the same name of `source`."""
-    return record(**{name: getattr(source, name) for name in _field_names(record)})
-
-
-def pack(inputs: EngineInputs) -> KernelInputs:
-    """The kernel records of `inputs` (no copies: the records share its arrays)."""
-    return KernelInputs(
-        designs=_by_name(Designs, inputs),
-        maps=_by_name(MachineMaps, inputs),
-        battery=_by_name(BatteryArrays, inputs),
-        split=_by_name(SplitSearch, inputs),
-        accel=_by_name(AccelRun, inputs),
-    )
-
-
-def cycle_steps(cycle: Cycle) -> CycleSteps:
-    """The steps of `cycle` as the cycle kernels read them."""
-    v_mean, accel, dt, grade = cycle.steps()
-    theta = np.arctan(grade)
-    return CycleSteps(
-        mean_speed_mps=np.ascontiguousarray(v_mean),
-        accel_mps2=np.ascontiguousarray(accel),
-        dt_s=np.ascontiguousarray(dt),
-        cos_slope=np.cos(theta),
-        sin_slope=np.sin(theta),
-        peak_speed_mps=np.maximum(cycle.speed_mps[1:], cycle.speed_mps[:-1]),
-        top_speed_mps=float(cycle.speed_mps.max()),
-    )
-
-
-def cycle_outputs(designs: int, trace_steps: int = 0) -> CycleOutputs:
-    """Zeroed outputs of a cycle run of `designs` designs (no failure yet), with a trace of
-    `trace_steps` rows (0: none)."""
-    return CycleOutputs(
-        values=np.zeros((designs, len(RESULT_COLUMNS))),
-        status=np.zeros(designs, dtype=np.int64),
-        fail_step=np.full(designs, -1, dtype=np.int64),
-        trace=np.zeros((trace_steps, len(TRACE_COLUMNS))),
-    )
-
-
-def accel_outputs(designs: int) -> AccelOutputs:
-    """Zeroed outputs of the 0-100 km/h run of `designs` designs."""
-    return AccelOutputs(
-        time_s=np.zeros(designs),
-        status=np.zeros(designs, dtype=np.int64),
-        reached_mps=np.zeros(designs),
-    )
+PER_DESIGN_FIELDS = tuple(f.name for f in fields(EngineInputs) if f.metadata["per_design"])

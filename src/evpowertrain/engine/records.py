@@ -4,9 +4,11 @@ NamedTuples, not structrefs: numba types them by value in nopython mode (with `c
 inside `prange`), their fields are read at compile time at no run-time cost, and they stay
 plain, immutable, picklable Python tuples outside the kernels. A kernel reads a field by its
 name, so two arrays of the same type cannot trade places the way two positional arguments
-can; and no two records share their fields, so a record handed to the wrong parameter does
-not compile. Python code builds them in one place, `inputs.py`, by field name; the kernels
-build the per-axle `AxleMachines` in `axle_machines` only.
+can; and no two records a kernel takes share a field, so a record handed to the wrong
+parameter does not compile. The records of `EngineInputs` are made from its field tags
+(inputs.py), so that a field is declared once; Python code builds every record here, by
+field name (`pack`, `cycle_steps`, `cycle_outputs`, `accel_outputs`), and the kernels build
+the per-axle `AxleMachines` in `axle_machines` only.
 
 The records a parallel kernel takes are flat (arrays and numbers, no record inside a record):
 numba's `prange` cannot hand a nested tuple to its worker function (numba issues #5703, #9098).
@@ -16,72 +18,57 @@ Units: kg, m, m^2, W, N m, rad/s, C (coulomb), Ohm, m/s, s.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import inspect
+from collections import namedtuple
+from collections.abc import Callable
+from functools import cache
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 from numba import njit
 
+from evpowertrain.engine.columns import RESULT_COLUMNS, TRACE_COLUMNS
+from evpowertrain.engine.inputs import EngineInputs, fields_of
+from evpowertrain.model.cycles import Cycle
 from evpowertrain.model.torque_split import AxleMachines, SplitSearch
 
 
-class Designs(NamedTuple):
-    """Body, road load and axles of n designs: arrays of shape (n,), per axle (n, 2) with
-    axle 0 the front; and the air density (kg/m^3) and gravity (m/s^2) they all drive in.
-    `machines` is the count per axle (0: not driven), `map_id` indexes the `MachineMaps`,
-    `brake_front_share` is the front's share of braking torque, eq. (21)."""
-
-    air_density: float
-    gravity: float
-    mass_kg: np.ndarray
-    crr: np.ndarray
-    cda_m2: np.ndarray
-    wheel_radius_m: np.ndarray
-    auxiliary_w: np.ndarray
-    brake_front_share: np.ndarray
-    machines: np.ndarray
-    gear_ratio: np.ndarray
-    gear_efficiency: np.ndarray
-    peak_torque_nm: np.ndarray
-    max_speed_rad_s: np.ndarray
-    map_id: np.ndarray
+def _input_record(name: str, doc: str) -> Any:
+    """The kernel record `name`: the `EngineInputs` fields tagged with it, in their order."""
+    # Field names from the tags, not a literal: mypy cannot type such a record.
+    record = namedtuple(name, fields_of(name), module=__name__)  # type: ignore[misc]
+    record.__doc__ = doc
+    return record
 
 
-class MachineMaps(NamedTuple):
-    """Normalised machine maps, stacked along axis 0 (see motor_map.py): loss grids
-    (maps, speed, torque) and motoring and generating envelopes (maps, speed)."""
-
-    loss_maps: np.ndarray
-    envelope_motoring: np.ndarray
-    envelope_generating: np.ndarray
-
-
-class BatteryArrays(NamedTuple):
-    """Packs of n designs, eq. (8)-(13): cells in series, capacity (C), resistance (Ohm) and
-    initial SOC, each (n,); and the cell OCV on a uniform SOC grid (see battery.py)."""
-
-    cells_series: np.ndarray
-    capacity_c: np.ndarray
-    resistance_ohm: np.ndarray
-    initial_soc: np.ndarray
-    ocv_table: np.ndarray
-
-
-class AccelRun(NamedTuple):
-    """The 0-100 km/h run, eq. (30): target speed (m/s) and trapezoid intervals."""
-
-    accel_target_mps: float
-    accel_steps: int
+Designs = _input_record(
+    "Designs",
+    """Body, road load and axles of n designs: `EngineInputs`' arrays of shape (n,) and, per
+    axle, (n, 2); and the air density and gravity they all drive in.""",
+)
+MachineMaps = _input_record(
+    "MachineMaps",
+    """Normalised machine maps stacked along axis 0: loss grids and envelopes.""",
+)
+BatteryArrays = _input_record(
+    "BatteryArrays",
+    """Packs of n designs, eq. (8)-(13): series cells, capacity, resistance and initial SOC,
+    each (n,); and the cell OCV table.""",
+)
+AccelRun = _input_record(
+    "AccelRun", """The 0-100 km/h run, eq. (30): target speed and trapezoid intervals."""
+)
 
 
 class KernelInputs(NamedTuple):
-    """The records of `EngineInputs` (`inputs.pack` builds them); a kernel takes the ones it
+    """The records of one `EngineInputs` (`pack` builds them); a kernel takes the ones it
     reads, each as an argument of its own."""
 
-    designs: Designs
-    maps: MachineMaps
-    battery: BatteryArrays
+    designs: Any
+    maps: Any
+    battery: Any
     split: SplitSearch
-    accel: AccelRun
+    accel: Any
 
 
 class CycleSteps(NamedTuple):
@@ -130,4 +117,63 @@ def axle_machines(designs, maps, d, a):
         loss=maps.loss_maps[kind],
         motoring=maps.envelope_motoring[kind],
         generating=maps.envelope_generating[kind],
+    )
+
+
+R = TypeVar("R")
+
+
+@cache
+def _field_names(record: Callable[..., Any]) -> tuple[str, ...]:
+    return tuple(inspect.signature(record).parameters)
+
+
+def _by_name(record: Callable[..., R], source: EngineInputs) -> R:
+    """A record whose every field is the field of the same name of `source`."""
+    return record(**{name: getattr(source, name) for name in _field_names(record)})
+
+
+def pack(inputs: EngineInputs) -> KernelInputs:
+    """The kernel records of `inputs` (no copies: the records share its arrays)."""
+    return KernelInputs(
+        designs=_by_name(Designs, inputs),
+        maps=_by_name(MachineMaps, inputs),
+        battery=_by_name(BatteryArrays, inputs),
+        split=_by_name(SplitSearch, inputs),
+        accel=_by_name(AccelRun, inputs),
+    )
+
+
+def cycle_steps(cycle: Cycle) -> CycleSteps:
+    """The steps of `cycle` as the cycle kernels read them."""
+    v_mean, accel, dt, grade = cycle.steps()
+    theta = np.arctan(grade)
+    return CycleSteps(
+        mean_speed_mps=np.ascontiguousarray(v_mean),
+        accel_mps2=np.ascontiguousarray(accel),
+        dt_s=np.ascontiguousarray(dt),
+        cos_slope=np.cos(theta),
+        sin_slope=np.sin(theta),
+        peak_speed_mps=np.maximum(cycle.speed_mps[1:], cycle.speed_mps[:-1]),
+        top_speed_mps=float(cycle.speed_mps.max()),
+    )
+
+
+def cycle_outputs(designs: int, trace_steps: int = 0) -> CycleOutputs:
+    """Zeroed outputs of a cycle run of `designs` designs (no failure yet), with a trace of
+    `trace_steps` rows (0: none)."""
+    return CycleOutputs(
+        values=np.zeros((designs, len(RESULT_COLUMNS))),
+        status=np.zeros(designs, dtype=np.int64),
+        fail_step=np.full(designs, -1, dtype=np.int64),
+        trace=np.zeros((trace_steps, len(TRACE_COLUMNS))),
+    )
+
+
+def accel_outputs(designs: int) -> AccelOutputs:
+    """Zeroed outputs of the 0-100 km/h run of `designs` designs."""
+    return AccelOutputs(
+        time_s=np.zeros(designs),
+        status=np.zeros(designs, dtype=np.int64),
+        reached_mps=np.zeros(designs),
     )
