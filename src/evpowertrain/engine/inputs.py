@@ -1,0 +1,85 @@
+"""The engine's inputs, `EngineInputs`: every array and number the kernels read, declared once.
+
+Each field names the kernel record it travels in (`records.py` builds the records from these
+tags, by field name), and whether it has one entry per design (what `subset` cuts).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+
+
+def _tag(record: str, per_design: bool = False) -> dict[str, Any]:
+    return {"record": record, "per_design": per_design}
+
+
+# Field tags: the kernel record a field goes to, and whether it has an entry per design.
+DESIGN = _tag("Designs", per_design=True)
+SHARED = _tag("Designs")
+MAPS = _tag("MachineMaps")
+BATTERY = _tag("BatteryArrays", per_design=True)
+CELL = _tag("BatteryArrays")
+SPLIT = _tag("SplitSearch")
+ACCEL = _tag("AccelRun")
+
+
+@dataclass(frozen=True, eq=False)
+class EngineInputs:
+    """Everything the engine needs, as arrays over n designs (axle arrays are (n, 2), axle 0
+    the front).
+
+    Units: kg, m, m^2, W, N m, rad/s, C (coulomb), Ohm. `map_id` indexes `loss_maps`,
+    `envelope_motoring` and `envelope_generating` (normalised maps, see motor_map.py);
+    `machines` is the count per axle (0: not driven); `brake_front_share` is the front's
+    share of braking torque, eq. (21).
+    """
+
+    mass_kg: np.ndarray = field(metadata=DESIGN)
+    crr: np.ndarray = field(metadata=DESIGN)
+    cda_m2: np.ndarray = field(metadata=DESIGN)
+    wheel_radius_m: np.ndarray = field(metadata=DESIGN)
+    auxiliary_w: np.ndarray = field(metadata=DESIGN)
+    air_density: float = field(metadata=SHARED)  # kg/m^3
+    gravity: float = field(metadata=SHARED)  # m/s^2
+    machines: np.ndarray = field(metadata=DESIGN)
+    gear_ratio: np.ndarray = field(metadata=DESIGN)
+    gear_efficiency: np.ndarray = field(metadata=DESIGN)
+    peak_torque_nm: np.ndarray = field(metadata=DESIGN)
+    max_speed_rad_s: np.ndarray = field(metadata=DESIGN)
+    map_id: np.ndarray = field(metadata=DESIGN)
+    brake_front_share: np.ndarray = field(metadata=DESIGN)
+    loss_maps: np.ndarray = field(metadata=MAPS)  # (maps, speed, torque)
+    envelope_motoring: np.ndarray = field(metadata=MAPS)  # (maps, speed)
+    envelope_generating: np.ndarray = field(metadata=MAPS)  # (maps, speed)
+    cells_series: np.ndarray = field(metadata=BATTERY)
+    capacity_c: np.ndarray = field(metadata=BATTERY)
+    resistance_ohm: np.ndarray = field(metadata=BATTERY)
+    initial_soc: np.ndarray = field(metadata=BATTERY)
+    ocv_table: np.ndarray = field(metadata=CELL)  # cell OCV (V) on a uniform SOC grid
+    split_steps: int = field(metadata=SPLIT)
+    split_refine: int = field(metadata=SPLIT)
+    accel_target_mps: float = field(metadata=ACCEL)
+    accel_steps: int = field(metadata=ACCEL)
+
+    def __len__(self) -> int:
+        return self.mass_kg.shape[0]
+
+    def subset(self, designs: Any) -> EngineInputs:
+        """The same inputs for some designs only (an index array or list)."""
+        idx = np.asarray(designs)
+        cut: dict[str, Any] = {
+            f: np.ascontiguousarray(getattr(self, f)[idx]) for f in PER_DESIGN_FIELDS
+        }
+        return replace(self, **cut)
+
+
+def fields_of(record: str) -> tuple[str, ...]:
+    """The names of the `EngineInputs` fields that go to kernel record `record`, in order."""
+    return tuple(f.name for f in fields(EngineInputs) if f.metadata["record"] == record)
+
+
+# The fields of `EngineInputs` with one entry (or row) per design.
+PER_DESIGN_FIELDS = tuple(f.name for f in fields(EngineInputs) if f.metadata["per_design"])
