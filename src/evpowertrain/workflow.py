@@ -165,10 +165,7 @@ def plan_sweep(
     (default: the study's output folder) is not a file."""
     topo = study_topology(study, topology)
     chosen = study.case(case) if case else study.cases[0]
-    if points is None:  # for the variables without a resolution
-        points = study.sweep.points_for(topo)
-    if resolution is None:
-        resolution = study.sweep.resolution_for(topo)
+    points, resolution = study.sweep.grid_for(topo, points, resolution)
     designs = grid_size(grid_axes(study.space(topo), points, resolution))
     folder = output_folder(out or study.output)
     return SweepPlan(study, chosen, topo, points, resolution, designs, folder)

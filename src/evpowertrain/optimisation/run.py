@@ -282,10 +282,7 @@ def sweep_topology(
     chosen = _case(study, case)
     topo = find_topology(topology).name
     problem = problem_for(study, chosen, topo)
-    if points is None:  # for the variables without a resolution
-        points = study.sweep.points_for(topo)
-    if resolution is None:
-        resolution = study.sweep.resolution_for(topo)
+    points, resolution = study.sweep.grid_for(topo, points, resolution)
     result = sweep(problem, points, resolution, on_batch=on_batch)
     return TopologySweep(
         chosen.name,

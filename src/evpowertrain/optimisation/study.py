@@ -116,6 +116,16 @@ class Sweep(_Model):
         name = topology(topo).name
         return next((v for k, v in self.resolution.items() if topology(k).name == name), None)
 
+    def grid_for(
+        self, topo: str, points: int | None = None, resolution: dict[str, float] | None = None
+    ) -> tuple[int, dict[str, float] | None]:
+        """The grid a sweep of `topo` uses: `points` per variable (for the variables without a
+        resolution) and `resolution` steps by variable, each as given or else the study's."""
+        return (
+            self.points_for(topo) if points is None else points,
+            self.resolution_for(topo) if resolution is None else resolution,
+        )
+
     def points_for(self, topo: str) -> int:
         """Points per variable for `topo` (one number for all, or one per topology)."""
         if isinstance(self.points, int):
