@@ -28,8 +28,9 @@ def synthetic(leaf, topo="SM-SA", envelope=FLAT, **fields):
     )
     settings = {
         "mass_kg": np.array([1000.0]),
-        "crr": np.array([0.0]),
-        "cda_m2": np.array([0.0]),
+        "road_load_a_n": np.array([0.0]),
+        "road_load_b_n_per_mps": np.array([0.0]),
+        "road_load_c_n_per_mps2": np.array([0.0]),
         "wheel_radius_m": np.array([0.5]),
         "gear_ratio": np.array([[5.0, 5.0]]),
         "gear_efficiency": np.array([[0.8, 0.8]]),
@@ -78,7 +79,7 @@ def test_constant_force_gives_m_v_over_f(leaf):
 
 def test_rolling_resistance_is_taken_from_the_force(leaf):
     # C_r = 0.01: 800 - 1000 x 9.81 x 0.01 = 701.9 N, T = 20000 / 701.9 = 28.49409 s.
-    time_s, status, _ = run(synthetic(leaf, crr=np.array([0.01])))
+    time_s, status, _ = run(synthetic(leaf, road_load_a_n=np.array([1000 * 9.81 * 0.01])))
     assert status == engine.OK
     assert time_s == pytest.approx(28.49409, rel=1e-6)
 
@@ -86,7 +87,7 @@ def test_rolling_resistance_is_taken_from_the_force(leaf):
 def test_aero_drag_against_the_closed_form(leaf):
     # F - k v^2 with k = 0.5 x 1.2 x 0.6 = 0.36: T = M / sqrt(F k) artanh(V sqrt(k / F))
     # = 1000 / sqrt(288) x artanh(20 x sqrt(0.00045)) = 26.68625 s.
-    time_s, status, _ = run(synthetic(leaf, cda_m2=np.array([0.6])))
+    time_s, status, _ = run(synthetic(leaf, road_load_c_n_per_mps2=np.array([0.5 * 1.2 * 0.6])))
     assert status == engine.OK
     assert time_s == pytest.approx(
         1000 / math.sqrt(288) * math.atanh(20 * math.sqrt(0.00045)), rel=1e-5
@@ -125,7 +126,7 @@ def test_speed_limit_below_target_is_unreachable(leaf):
 
 def test_road_load_above_the_force_is_unreachable(leaf):
     # C_r = 0.09: 1000 x 9.81 x 0.09 = 882.9 N > 800 N, so the car cannot move off.
-    time_s, status, reached = run(synthetic(leaf, crr=np.array([0.09])))
+    time_s, status, reached = run(synthetic(leaf, road_load_a_n=np.array([1000 * 9.81 * 0.09])))
     assert status == engine.TORQUE
     assert time_s == math.inf
     assert reached == 0.0

@@ -128,7 +128,9 @@ def test_a_huge_machine_reaches_100_kmh_in_v_over_a_max(leaf, topo):
     # the acceleration is a_max throughout and the trapezoid rule is exact: T = V / a_max.
     vehicle = hand_vehicle(leaf)
     design = evpt.default_design(vehicle, topo, total_kw=1000.0)
-    inputs = inputs_of(vehicle, design, crr=np.array([0.0]), cda_m2=np.array([0.0]))
+    inputs = inputs_of(
+        vehicle, design, road_load_a_n=np.array([0.0]), road_load_c_n_per_mps2=np.array([0.0])
+    )
     time_s, status = accel_s(inputs)
     assert status == engine.OK
     target = 100.0 / KMH_PER_MPS
@@ -146,7 +148,8 @@ def test_road_load_makes_the_run_a_little_longer_within_exact_bounds(leaf, topo)
     time_s, status = accel_s(inputs)
     assert status == engine.OK
     mass, target = float(inputs.mass_kg[0]), 100.0 / KMH_PER_MPS
-    crr, cda = float(inputs.crr[0]), float(inputs.cda_m2[0])
+    crr = float(inputs.road_load_a_n[0]) / (mass * G)
+    cda = float(inputs.road_load_c_n_per_mps2[0]) / (0.5 * 1.2)
     k = 0.8 * 0.5 / 2.5
     slope = {"front": 1 + k, "rear": 1 - k, "both": 1.0}[DRIVEN[topo]]
     limit = a_max(DRIVEN[topo], 0.8, 0.6, 0.5, 2.5)
@@ -227,7 +230,9 @@ def first_step_beyond_front_grip(vehicle, inputs, cycle):
     v_mean, accel, _, grade = cycle.steps()
     assert not grade.any()
     a = vehicle.adhesion
-    mass, crr, cda = float(inputs.mass_kg[0]), float(inputs.crr[0]), float(inputs.cda_m2[0])
+    mass = float(inputs.mass_kg[0])
+    crr = float(inputs.road_load_a_n[0]) / (mass * G)
+    cda = float(inputs.road_load_c_n_per_mps2[0]) / (0.5 * 1.2)
     rolling = np.where(v_mean > 0.0, mass * G * crr, 0.0)
     force = mass * accel + rolling + 0.5 * 1.2 * cda * v_mean**2
     load = mass * G * a.front_static_load_share - mass * accel * a.cg_height_m / a.wheelbase_m

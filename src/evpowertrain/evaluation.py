@@ -45,13 +45,15 @@ def engine_inputs(vehicle: Vehicle, batch: DesignBatch) -> engine.EngineInputs:
     )
     full = np.full(n, 1.0)
     adhesion = vehicle.adhesion
+    mass_kg = sizing.vehicle_mass_kg(batch, vehicle) + body.payload_kg
+    road_a, road_b, road_c = body.road_load_coefficients(mass_kg)
     return engine.EngineInputs(
-        mass_kg=sizing.vehicle_mass_kg(batch, vehicle) + body.payload_kg,
-        crr=full * body.rolling_resistance,
-        cda_m2=full * body.drag_coefficient * body.frontal_area_m2,
+        mass_kg=mass_kg,
+        road_load_a_n=road_a,
+        road_load_b_n_per_mps=road_b,
+        road_load_c_n_per_mps2=road_c,
         wheel_radius_m=full * body.wheel_radius_m,
         auxiliary_w=full * body.auxiliary_power_w,
-        air_density=body.air_density_kg_m3,
         gravity=body.gravity_m_s2,
         machines=np.ascontiguousarray(batch.machines, dtype=np.int64),
         gear_ratio=np.ascontiguousarray(batch.gear_ratio, dtype=float),
@@ -125,8 +127,10 @@ def evaluate(
     """One row per design: design variables, mass, cost, energy over `cycle`, range over
     `range_cycle`, 0-100 km/h time and feasibility with its reason.
 
-    Energy is drawn from the cells at open-circuit voltage (kWh/100 km), so the battery's
-    internal loss counts; `energy_terminal_kwh_per_100km` is at the terminals. Range is the
+    `energy_kwh_per_100km` is the energy drawn from the battery's cells at open-circuit
+    voltage (kWh/100 km), so the battery's internal loss counts;
+    `energy_terminal_kwh_per_100km` is at the battery's terminals; `wall_energy_kwh_per_100km`
+    is the energy from the wall that recharging it takes (over `charging.efficiency`). Range is the
     usable energy (`battery.usable_soc_min..max`) over the range cycle's energy per km, in
     column `range_<cycle name>_km` (`range_nedc_km` by default); infinite where the range
     cycle returns energy (downhill).
@@ -145,6 +149,13 @@ def energy_kwh_per_100km(run: engine.CycleRun, column: str = "cells_j") -> np.nd
     "terminal_j", at the terminals); NaN where the design cannot follow the cycle."""
     per_km = run.column(column) / J_PER_KWH / run.cycle.distance_km
     return np.where(run.status == engine.OK, 100.0 * per_km, np.nan)
+
+
+def wall_energy_kwh_per_100km(vehicle: Vehicle, run: engine.CycleRun) -> np.ndarray:
+    """Energy from the wall per 100 km (kWh) that puts back what the run drew from the cells:
+    the cells' energy over `charging.efficiency`; NaN where the design cannot follow the
+    cycle."""
+    return energy_kwh_per_100km(run) / vehicle.charging.efficiency
 
 
 def range_km(usable_kwh: np.ndarray, run: engine.CycleRun) -> np.ndarray:
@@ -171,6 +182,7 @@ def metrics_table(vehicle, batch, inputs, main, ranged, accel_s, accel_status, r
     table["cycle"] = main.cycle.name
     table["energy_kwh_per_100km"] = energy_kwh_per_100km(main)
     table["energy_terminal_kwh_per_100km"] = energy_kwh_per_100km(main, "terminal_j")
+    table["wall_energy_kwh_per_100km"] = wall_energy_kwh_per_100km(vehicle, main)
     range_ok = ranged.status == engine.OK
     table[f"range_{cycle_key(ranged.cycle.name)}_km"] = range_km(usable, ranged)
     table["accel_0_100_s"] = accel_s

@@ -44,11 +44,12 @@ def accel_design(d, designs, maps, accel, out):
     Where the design is `adhesion_limited`, each driven axle gives at most mu times its
     normal load under the weight transfer of the acceleration itself, solved exactly at each
     speed (`traction_net_force_n`); aerodynamic lift is ignored."""
-    rho, g = designs.air_density, designs.gravity
+    g = designs.gravity
     target, steps = accel.accel_target_mps, accel.accel_steps
     time_s, status, reached = out.time_s, out.status, out.reached_mps
     mass, radius = designs.mass_kg[d], designs.wheel_radius_m[d]
-    crr, cda = designs.crr[d], designs.cda_m2[d]
+    a_n, b_n = designs.road_load_a_n[d], designs.road_load_b_n_per_mps[d]
+    c_n = designs.road_load_c_n_per_mps2[d]
     front, rear = axle_machines(designs, maps, d, 0), axle_machines(designs, maps, d, 1)
     adhesion = designs.adhesion_limited[d]
     friction, front_share = designs.friction_coefficient[d], designs.front_static_load_share[d]
@@ -59,7 +60,7 @@ def accel_design(d, designs, maps, accel, out):
     for i in range(steps + 1):
         v = target * i / steps
         w_wheel = v / radius
-        resistance = mass * g * crr + 0.5 * rho * cda * v * v
+        resistance = a_n + b_n * v + c_n * v * v  # the road-load curve (model/road_load.py)
         force = -resistance
         push_f = push_r = 0.0  # the machines' force at the wheels, per axle
         # Front, then rear, written out: a record picked at run time (`front if a == 0 else

@@ -81,7 +81,7 @@ from evpowertrain.model.gearbox import (
     wheel_torque_from_machine_nm,
 )
 from evpowertrain.model.motor_map import envelope_torque_nm, loss_in_cell_w, speed_cell
-from evpowertrain.model.road_load import road_load_on_slope_n, wheel_speed_rad_s, wheel_torque_nm
+from evpowertrain.model.road_load import road_load_curve_n, wheel_speed_rad_s, wheel_torque_nm
 from evpowertrain.model.torque_split import axle_capacity_nm, best_front_share
 
 
@@ -119,13 +119,14 @@ def simulate_batch(designs, maps, battery, split, steps, out):
 def simulate_design(d, designs, maps, battery, split, steps, out):
     """Design d over the cycle `steps`; fills out.values[d], out.status[d], out.fail_step[d]
     (and out.trace if it has rows)."""
-    rho, g = designs.air_density, designs.gravity
+    g = designs.gravity
     v_mean, accel, dt = steps.mean_speed_mps, steps.accel_mps2, steps.dt_s
     cos_t, sin_t, v_peak = steps.cos_slope, steps.sin_slope, steps.peak_speed_mps
     values, trace = out.values, out.trace
     m = designs.mass_kg[d]
     r = designs.wheel_radius_m[d]
-    crr, cda = designs.crr[d], designs.cda_m2[d]
+    a_n, b_n = designs.road_load_a_n[d], designs.road_load_b_n_per_mps[d]
+    c_n = designs.road_load_c_n_per_mps2[d]
     record = trace.shape[0] > 0
     front, rear = axle_machines(designs, maps, d, 0), axle_machines(designs, maps, d, 1)
     n_f, n_r = front.machines, rear.machines
@@ -172,7 +173,7 @@ def simulate_design(d, designs, maps, battery, split, steps, out):
             e_machine += standstill_w * step
         else:
             v = v_mean[k]
-            rolling, aero, climb = road_load_on_slope_n(m, v, cos_t[k], sin_t[k], crr, cda, rho, g)
+            rolling, aero, climb = road_load_curve_n(m, v, cos_t[k], sin_t[k], a_n, b_n, c_n, g)
             if v <= 0.0:
                 rolling = aero = climb = 0.0
             inertia = m * accel[k]

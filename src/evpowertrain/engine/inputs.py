@@ -31,7 +31,9 @@ class EngineInputs:
     """Everything the engine needs, as arrays over n designs (axle arrays are (n, 2), axle 0
     the front).
 
-    Units: kg, m, m^2, W, N m, rad/s, C (coulomb), Ohm. `map_id` indexes `loss_maps`,
+    Units: kg, m, m^2, W, N m, rad/s, C (coulomb), Ohm. The road load on a flat road is
+    F = road_load_a_n + road_load_b_n_per_mps v + road_load_c_n_per_mps2 v^2 (model/road_load.py;
+    the paper's form is A = M g C_r, B = 0, C = rho C_d A / 2). `map_id` indexes `loss_maps`,
     `envelope_motoring` and `envelope_generating` (normalised maps, see motor_map.py);
     `machines` is the count per axle (0: not driven); `brake_front_share` is the front's
     share of braking torque, eq. (21). Where `adhesion_limited` (bool) is set, each axle
@@ -42,11 +44,11 @@ class EngineInputs:
     """
 
     mass_kg: np.ndarray = field(metadata=DESIGN)
-    crr: np.ndarray = field(metadata=DESIGN)
-    cda_m2: np.ndarray = field(metadata=DESIGN)
+    road_load_a_n: np.ndarray = field(metadata=DESIGN)
+    road_load_b_n_per_mps: np.ndarray = field(metadata=DESIGN)
+    road_load_c_n_per_mps2: np.ndarray = field(metadata=DESIGN)
     wheel_radius_m: np.ndarray = field(metadata=DESIGN)
     auxiliary_w: np.ndarray = field(metadata=DESIGN)
-    air_density: float = field(metadata=SHARED)  # kg/m^3
     gravity: float = field(metadata=SHARED)  # m/s^2
     machines: np.ndarray = field(metadata=DESIGN)
     gear_ratio: np.ndarray = field(metadata=DESIGN)

@@ -1,4 +1,12 @@
-"""Vehicle body and road load, eq. (1)-(3), with an optional road grade."""
+"""Vehicle body and road load, eq. (1)-(3), with an optional road grade.
+
+The road load comes in one of two forms: the paper's, from rolling resistance, drag coefficient
+and frontal area (eq. 3); or a coast-down curve F = A + B v + C v^2 (N, v in m/s), the form of
+every coast-down test and chassis dynamometer. The paper's form is the curve with
+A = M g C_r, B = 0 and C = rho C_d A / 2 (`road_load_coefficients`); the engine works on the
+curve. On a slope the constant term A scales with cos(theta), as rolling resistance does, and
+the grade acts through the mass, M g sin(theta), in both forms.
+"""
 
 from __future__ import annotations
 
@@ -39,8 +47,31 @@ def road_load_on_slope_n(
 ):
     """`road_load_n` for a slope angle given by its cosine and sine (the engine computes them
     once per cycle step, not once per design and step)."""
-    rolling = mass_kg * gravity * crr * cos_theta if speed_mps > 0.0 else 0.0
-    aero = 0.5 * air_density * cda_m2 * speed_mps * speed_mps
+    a_n, b_n_per_mps, c_n_per_mps2 = road_load_coefficients(
+        mass_kg, crr, cda_m2, air_density, gravity
+    )
+    return road_load_curve_n(
+        mass_kg, speed_mps, cos_theta, sin_theta, a_n, b_n_per_mps, c_n_per_mps2, gravity
+    )
+
+
+@njit(cache=True)
+def road_load_coefficients(mass_kg, crr, cda_m2, air_density, gravity):
+    """The paper's road load as a coast-down curve: A = M g C_r (N), B = 0 (N s/m),
+    C = rho C_d A / 2 (N s^2/m^2)."""
+    return mass_kg * gravity * crr, 0.0, 0.5 * air_density * cda_m2
+
+
+@njit(cache=True)
+def road_load_curve_n(
+    mass_kg, speed_mps, cos_theta, sin_theta, a_n, b_n_per_mps, c_n_per_mps2, gravity
+):
+    """Road load of the curve F = A + B v + C v^2 on a slope, as three values (N): the
+    rolling part A cos(theta) + B v (none at rest), the aerodynamic part C v^2 and the climb
+    M g sin(theta). Coast-down tests do not split the B term between tyres and air; it is
+    counted with rolling."""
+    rolling = a_n * cos_theta + b_n_per_mps * speed_mps if speed_mps > 0.0 else 0.0
+    aero = c_n_per_mps2 * speed_mps * speed_mps
     climb = mass_kg * gravity * sin_theta
     return rolling, aero, climb
 

@@ -15,6 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, get_args, get_origin
 
+import numpy as np
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -27,6 +28,7 @@ from pydantic import (
 
 from evpowertrain.errors import EvptError, invalid, kind_of, read_text, unknown_name
 from evpowertrain.model.motor_map import MotorMap, load_motor_map, packaged_map_name
+from evpowertrain.model.road_load import road_load_coefficients
 from evpowertrain.model.sizing import case_study_powertrain_mass_kg
 
 #: Packaged vehicles (data/): name -> TOML file.
@@ -44,18 +46,88 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=True)
 
 
+class CoastDown(_Model):
+    """Road load as a coast-down curve, F = A + B v + C v^2 (N, v in m/s), on a flat road.
+
+    This is the form of every coast-down test and dynamometer setting (EPA's target
+    coefficients, converted from lbf, lbf/mph and lbf/mph^2 by the reader of its files).
+    B may be negative, as fitted coast-down curves sometimes are; the force must not be, at
+    any speed up to 250 km/h."""
+
+    a_n: NonNegative
+    b_n_per_mps: float
+    c_n_per_mps2: NonNegative
+
+    @model_validator(mode="after")
+    def _check(self) -> CoastDown:
+        a, b, c = self.a_n, self.b_n_per_mps, self.c_n_per_mps2
+        # The curve's minimum over 0 < v <= 250 km/h: at v = -B / 2C when that lies inside.
+        top = 250.0 / 3.6
+        v = min(max(-b / (2.0 * c), 0.0), top) if c > 0.0 else (top if b < 0.0 else 0.0)
+        if a + b * v + c * v * v < 0.0:
+            raise ValueError(
+                f"b_n_per_mps = {b:g} is not allowed: with a_n = {a:g} and c_n_per_mps2 = "
+                f"{c:g} the road load would be negative at {v * 3.6:.0f} km/h"
+            )
+        return self
+
+
+#: The fields of the paper's road-load form, eq. (3).
+PAPER_ROAD_LOAD = ("rolling_resistance", "drag_coefficient", "frontal_area_m2")
+
+
 class Body(_Model):
-    """Vehicle body and road, eq. (1)-(3)."""
+    """Vehicle body and road, eq. (1)-(3).
+
+    The road load is given one of two ways, never both: the paper's rolling resistance, drag
+    coefficient and frontal area (eq. 3), or a `[body.coast_down]` curve. In both, the grade
+    acts through the mass (M g sin theta) and inertia is M dv/dt."""
 
     kerb_mass_kg: Positive = Field(description="M_orig: mass of the case-study vehicle")
     payload_kg: NonNegative = 0.0
-    drag_coefficient: Positive
-    frontal_area_m2: Positive
-    rolling_resistance: Annotated[float, Field(ge=0, lt=0.1)]
+    drag_coefficient: Positive | None = None
+    frontal_area_m2: Positive | None = None
+    rolling_resistance: Annotated[float, Field(ge=0, lt=0.1)] | None = None
+    coast_down: CoastDown | None = None
     wheel_radius_m: Annotated[float, Field(gt=0.1, lt=1.0)]
     air_density_kg_m3: Positive = 1.2
     gravity_m_s2: Positive = 9.81
     auxiliary_power_w: NonNegative = 0.0
+
+    @model_validator(mode="after")
+    def _one_road_load(self) -> Body:
+        given = [name for name in PAPER_ROAD_LOAD if getattr(self, name) is not None]
+        if self.coast_down is not None and given:
+            raise ValueError(
+                f"coast_down is not allowed together with {', '.join(given)}: give the road "
+                f"load one way, either {', '.join(PAPER_ROAD_LOAD)} or [body.coast_down]"
+            )
+        if self.coast_down is None and len(given) < len(PAPER_ROAD_LOAD):
+            missing = [name for name in PAPER_ROAD_LOAD if name not in given]
+            raise ValueError(
+                f"{missing[0]} is missing: give the road load one way, either all of "
+                f"{', '.join(PAPER_ROAD_LOAD)} or [body.coast_down] (a_n, b_n_per_mps, "
+                "c_n_per_mps2)"
+            )
+        return self
+
+    def road_load_coefficients(self, mass_kg: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The road load as (A N, B N s/m, C N s^2/m^2) arrays, one entry per mass (kg): the
+        coast-down curve as given, or the paper's form as A = M g C_r, B = 0,
+        C = rho C_d A / 2 (model/road_load.py)."""
+        mass_kg = np.asarray(mass_kg, dtype=float)
+        ones = np.ones_like(mass_kg)
+        if self.coast_down is not None:
+            cd = self.coast_down
+            return ones * cd.a_n, ones * cd.b_n_per_mps, ones * cd.c_n_per_mps2
+        a, b, c = road_load_coefficients(
+            mass_kg,
+            self.rolling_resistance,
+            self.drag_coefficient * self.frontal_area_m2,
+            self.air_density_kg_m3,
+            self.gravity_m_s2,
+        )
+        return ones * a, ones * b, ones * c
 
 
 class Gearbox(_Model):
@@ -113,6 +185,17 @@ class Battery(_Model):
                 f"below usable_soc_max = {self.usable_soc_max}"
             )
         return self
+
+
+class Charging(_Model):
+    """Charging from the wall (not in the paper): `efficiency` is the share of the energy
+    drawn from the wall that the cells store again, so that it covers the charger, the cable
+    and the battery's own loss while charging. Energy from the wall is the energy drawn from
+    the cells over `efficiency` (evaluation.py: `wall_energy_kwh_per_100km`). The default,
+    0.85, is assumed: Level 2 (240 V) charging of the first LEAF, as owners measure it, is
+    about 0.84 (docs/validation.md gives the fleet's fitted value)."""
+
+    efficiency: Fraction = 0.85
 
 
 class CaseStudy(_Model):
@@ -224,6 +307,7 @@ class Vehicle(_Model):
     machine: Machine
     in_wheel_machine: InWheelMachine = InWheelMachine()
     battery: Battery
+    charging: Charging = Charging()
     case_study: CaseStudy
     sizing: Sizing = Sizing()
     simulation: SimulationSettings = SimulationSettings()
