@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -90,6 +90,17 @@ class MotorMap:
             loss=self.loss,
             envelope_motoring=self.envelope_motoring,
             envelope_generating=self.envelope_generating,
+        )
+
+    def with_losses_scaled(self, factor: float) -> MotorMap:
+        """The same map with its loss x `factor` at every point; itself where factor is 1."""
+        if factor == 1.0:
+            return self
+        return replace(
+            self,
+            name=f"{self.name} (losses x {factor:.4g})",
+            source=f"{self.source}; losses x {factor:.6g}",
+            loss=self.loss * factor,
         )
 
     def efficiency(self, torque_nm: np.ndarray, speed_rad_s: np.ndarray) -> np.ndarray:

@@ -137,9 +137,13 @@ class Gearbox(_Model):
 
 
 class Machine(_Model):
-    """Central machine: a map file (packaged name or path) scaled along torque to any rating."""
+    """Central machine: a map file (packaged name or path) scaled along torque to any rating.
+
+    `loss_factor` multiplies the map's losses at every operating point (1: the map as it is);
+    the fleet validation uses it for the size law of machine losses (docs/validation.md)."""
 
     map_file: str
+    loss_factor: Positive = 1.0
 
 
 class InWheelMachine(_Model):
@@ -327,8 +331,10 @@ class Vehicle(_Model):
 
     @cached_property
     def central_map(self) -> MotorMap:
-        """The central machine's map, as loaded from its file."""
-        return _load_map(self.machine.map_file, self.base_dir)
+        """The central machine's map, as loaded from its file, with its losses x
+        `machine.loss_factor`."""
+        loaded = _load_map(self.machine.map_file, self.base_dir)
+        return loaded.with_losses_scaled(self.machine.loss_factor)
 
     @cached_property
     def in_wheel_map(self) -> MotorMap:
