@@ -1,0 +1,1 @@
+"""Real vehicles: readers of published test data and the vehicles built from them."""
