@@ -158,6 +158,8 @@ def read_test_car_list(path: str | Path | None = None) -> TestCarList:
             text = read_text(packaged, "EPA test car list")
         source, name = PACKAGED_TEST_CARS, PACKAGED_TEST_CARS
     else:
+        if not Path(path).is_file():  # named whole: read_text would shorten a long path
+            raise EvptError(f"EPA test car list {path} is not allowed: a readable file")
         text = read_text(Path(path), "EPA test car list")
         source, name = str(path), Path(path).name
     rows = _rows(text, name)
