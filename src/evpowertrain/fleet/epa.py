@@ -28,8 +28,8 @@ about the whole configuration). The rules, also in docs/validation.md:
    Part-time 4-Wheel Drive -> "all"; anything else excludes.
 6. Gear: `N/V Ratio` (machine rpm per mph) is used when within 40-250 (999.9 is a sentinel);
    `Axle Ratio` when above 1.0 (1.00: the maker gave none). An axle ratio that no tyre radius
-   of 0.28-0.40 m brings within 30 % of the N/V ratio is noted (Hyundai and Kia give the final
-   stage alone). Neither usable, or `# of Gears` other than 1, excludes.
+   of 0.28-0.40 m brings within 30 % of the N/V ratio is noted (Hyundai and Kia give 3.53 and
+   4.71 where their N/V means 7-12). Neither usable, or `# of Gears` other than 1, excludes.
 7. Power: `Rated Horsepower` missing, non-positive, or below 0.02 hp per lb of Equivalent Test
    Weight (Kona Electric, Niro Electric: 37 and 38 hp for 4000-4250 lb) excludes.
 8. A missing coast-down coefficient or test mass excludes; a negative B is kept.
