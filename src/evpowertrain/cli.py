@@ -139,6 +139,54 @@ def fixed_power_command(
     console.print(_literal("written: " + ", ".join(str(f) for f in result.files)))
 
 
+@study_app.command("validation")
+def validation_command(
+    out: Annotated[Path, typer.Option(help="output folder", parser=_out_path)] = Path(
+        "results/validation"
+    ),
+    vehicles: Annotated[
+        Path | None,
+        typer.Option(help="EPA test car list CSV (default: the packaged 2022 rows)"),
+    ] = None,
+    parameters: Annotated[
+        Path | None,
+        typer.Option(help="parameters.json of an earlier run: evaluate with them, no fit"),
+    ] = None,
+    keep_machine_drag: Annotated[
+        bool,
+        typer.Option(help="leave the machines' no-load drag in the coast-down curves"),
+    ] = False,
+) -> None:
+    """Validate against EPA dynamometer tests: simulated and measured wall energy of every
+    car, city and highway, after fitting three fleet-wide parameters (docs/validation.md)."""
+    from evpowertrain.studies import validation
+
+    with _stage_spinner() as on_stage:
+        result = validation.run(
+            out, vehicles, parameters, correct_drag=not keep_machine_drag, progress=on_stage
+        )
+    table = Table("test", "configurations", "MAE %", "bias %", "worst %", "worst case")
+    for row in result.summary.itertuples(index=False):
+        table.add_row(
+            row.test,
+            str(row.configurations),
+            f"{row.mean_absolute_error_percent:.2f}",
+            f"{row.bias_percent:+.2f}",
+            f"{row.worst_error_percent:+.1f}",
+            _literal(row.worst_config_id),
+        )
+    console.print(table)
+    p = result.parameters
+    console.print(
+        _literal(
+            f"fleet parameters ({'fitted' if result.fitted else 'fixed'}): charger efficiency "
+            f"{p.charger_efficiency:.3f}, auxiliary power {p.auxiliary_power_w:.0f} W, "
+            f"loss size exponent {p.loss_size_exponent:.3f}"
+        )
+    )
+    console.print(_literal("written: " + ", ".join(str(f) for f in result.files)))
+
+
 @contextmanager
 def _stage_spinner() -> Iterator[Callable[[str], None]]:
     """A transient spinner with the elapsed time, for work that reports its stages: yields

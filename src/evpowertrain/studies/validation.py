@@ -1,0 +1,330 @@
+"""Validation against the US fleet's dynamometer tests: every configuration of an EPA test car
+list simulated over the city (UDDS) and highway (HWFET) tests, its wall energy set beside
+the measured one; at most three fleet-wide parameters fitted (`fleet/test_car.py`).
+
+`run(...)` writes, to its folder: `results.csv` (one row per configuration and test),
+`excluded.csv`, `notes.csv`, `summary.csv`, `parameters.json`, the figure
+`simulated_vs_measured` (PNG, SVG) and `report.md` (docs/validation.md explains each).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from scipy.optimize import least_squares
+
+from evpowertrain import files as atomic
+from evpowertrain.errors import EvptError
+from evpowertrain.evaluation import evaluate
+from evpowertrain.fleet import test_car
+from evpowertrain.fleet.epa import CITY, HIGHWAY, TestCarList, read_test_car_list
+from evpowertrain.fleet.test_car import FleetParameters
+from evpowertrain.model import sizing
+from evpowertrain.reporting.front_figures import save
+from evpowertrain.reporting.markdown import markdown_table
+
+CYCLES = {CITY: "udds", HIGHWAY: "hwfet"}
+RESULT_COLUMNS = (
+    "config_id",
+    "make",
+    "model",
+    "test",
+    "cycle",
+    "measured_wall_kwh_per_100km",
+    "simulated_wall_kwh_per_100km",
+    "error_percent",
+    "simulated_battery_kwh_per_100km",
+    "feasible",
+    "infeasible_reason",
+)
+
+
+@dataclass(frozen=True)
+class ValidationResult:
+    results: pd.DataFrame
+    summary: pd.DataFrame
+    parameters: FleetParameters
+    fitted: bool
+    report: str
+    files: list[Path]
+
+
+def simulate_fleet(
+    cars: pd.DataFrame, parameters: FleetParameters, correct_drag: bool = True
+) -> pd.DataFrame:
+    """One row per configuration and test (`RESULT_COLUMNS`): measured and simulated wall
+    energy (kWh/100 km), the error (%), the simulated energy from the battery's cells, and
+    feasibility with the reason where the design cannot follow the test."""
+    rows = []
+    for _, car in cars.iterrows():
+        vehicle = test_car.vehicle_from_test_car(car, parameters, correct_drag=correct_drag)
+        batch = sizing.case_study_batch(vehicle)
+        for test, cycle in CYCLES.items():
+            sim = evaluate(vehicle, batch, cycle, cycle).iloc[0]
+            measured = float(car[f"{test}_wall_kwh_per_100km"])
+            wall = float(sim["wall_energy_kwh_per_100km"])
+            rows.append(
+                {
+                    "config_id": car["config_id"],
+                    "make": car["make"],
+                    "model": car["model"],
+                    "test": test,
+                    "cycle": cycle,
+                    "measured_wall_kwh_per_100km": measured,
+                    "simulated_wall_kwh_per_100km": wall,
+                    "error_percent": 100.0 * (wall / measured - 1.0),
+                    "simulated_battery_kwh_per_100km": float(sim["energy_kwh_per_100km"]),
+                    "feasible": bool(sim["feasible"]),
+                    "infeasible_reason": sim["infeasible_reason"],
+                }
+            )
+    return pd.DataFrame(rows, columns=list(RESULT_COLUMNS))
+
+
+def fit_parameters(
+    cars: pd.DataFrame, correct_drag: bool = True, progress: Callable[[str], None] | None = None
+) -> tuple[FleetParameters, dict]:
+    """The fleet parameters that minimise the squared relative errors of every feasible
+    configuration's city and highway wall energy (scipy's bounded trust-region least squares,
+    from `test_car.START`); and what the fit did (a dict for parameters.json)."""
+    step = progress or (lambda message: None)
+    calls = [0]
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        calls[0] += 1
+        step(f"fitting the fleet parameters: simulation {calls[0]}")
+        table = simulate_fleet(cars, FleetParameters.from_array(x), correct_drag)
+        error = table["error_percent"].to_numpy() / 100.0
+        return np.where(table["feasible"].to_numpy(), error, 0.0)
+
+    start = test_car.START.as_array()
+    low, high = (np.array(b, dtype=float) for b in test_car.BOUNDS)
+    fit = least_squares(
+        residuals,
+        start,
+        bounds=(low, high),
+        x_scale=np.array([0.05, 200.0, 0.2]),
+        diff_step=1e-3,
+        xtol=1e-4,
+        ftol=1e-6,
+    )
+    parameters = FleetParameters.from_array(fit.x)
+    info = {
+        "method": "scipy.optimize.least_squares (trf), relative errors of city and highway",
+        "start": test_car.START.model_dump(),
+        "bounds": {
+            name: [lo, hi]
+            for name, lo, hi in zip(FleetParameters.model_fields, low, high, strict=True)
+        },
+        "simulations": calls[0],
+        "rms_error_percent": float(100.0 * np.sqrt(np.mean(fit.fun**2))),
+        "status": fit.message,
+        "at_bound": [
+            name
+            for name, x, lo, hi in zip(FleetParameters.model_fields, fit.x, low, high, strict=True)
+            if math.isclose(x, lo, rel_tol=1e-6, abs_tol=1e-9) or math.isclose(x, hi, rel_tol=1e-6)
+        ],
+    }
+    return parameters, info
+
+
+def summary_table(results: pd.DataFrame) -> pd.DataFrame:
+    """Per test: configurations, mean absolute error, bias and worst case (%); and the error
+    of the city/highway ratio, which does not depend on the charger efficiency."""
+    ok = results[results["feasible"]]
+    rows = []
+    for test in CYCLES:
+        part = ok[ok["test"] == test]
+        worst = part.loc[part["error_percent"].abs().idxmax()] if len(part) else None
+        rows.append(_summary_row(test, part["error_percent"], worst))
+    city = ok[ok["test"] == CITY].set_index("config_id")
+    highway = ok[ok["test"] == HIGHWAY].set_index("config_id")
+    both = city.index.intersection(highway.index)
+    sim = city.loc[both, "simulated_wall_kwh_per_100km"] / highway.loc[
+        both, "simulated_wall_kwh_per_100km"
+    ]
+    measured = city.loc[both, "measured_wall_kwh_per_100km"] / highway.loc[
+        both, "measured_wall_kwh_per_100km"
+    ]
+    ratio_error = 100.0 * (sim / measured - 1.0)
+    worst = None
+    if len(both):
+        worst = city.loc[ratio_error.abs().idxmax()].copy()
+        worst["config_id"], worst["error_percent"] = ratio_error.abs().idxmax(), ratio_error.max()
+        worst["error_percent"] = float(ratio_error.loc[worst["config_id"]])
+    rows.append(_summary_row("city/highway ratio", ratio_error, worst))
+    return pd.DataFrame(rows)
+
+
+def _summary_row(test: str, errors: pd.Series, worst: pd.Series | None) -> dict:
+    return {
+        "test": test,
+        "configurations": int(errors.size),
+        "mean_absolute_error_percent": float(errors.abs().mean()) if errors.size else math.nan,
+        "bias_percent": float(errors.mean()) if errors.size else math.nan,
+        "worst_error_percent": float(worst["error_percent"]) if worst is not None else math.nan,
+        "worst_config_id": str(worst["config_id"]) if worst is not None else "",
+    }
+
+
+def draw_simulated_vs_measured(results: pd.DataFrame) -> Figure:
+    """Simulated against measured wall energy (kWh/100 km), city and highway, with the 1:1
+    line and +-5 % lines."""
+    figure = Figure(figsize=(6.4, 6.0), layout="constrained")
+    ax = figure.add_subplot()
+    ok = results[results["feasible"]]
+    for test, marker in ((CITY, "o"), (HIGHWAY, "s")):
+        part = ok[ok["test"] == test]
+        ax.scatter(
+            part["measured_wall_kwh_per_100km"],
+            part["simulated_wall_kwh_per_100km"],
+            marker=marker,
+            alpha=0.75,
+            label=f"{test} ({CYCLES[test].upper()}), {len(part)} configurations",
+        )
+    values = ok[["measured_wall_kwh_per_100km", "simulated_wall_kwh_per_100km"]].to_numpy()
+    low, high = (float(values.min()) * 0.9, float(values.max()) * 1.1) if values.size else (0, 1)
+    line = np.array([low, high])
+    ax.plot(line, line, color="black", linewidth=1.0, label="1:1")
+    for factor in (0.95, 1.05):
+        ax.plot(line, line * factor, color="grey", linewidth=0.8, linestyle="--")
+    ax.set_xlim(low, high)
+    ax.set_ylim(low, high)
+    ax.set_aspect("equal")
+    ax.set_xlabel("measured energy from the wall (kWh/100 km), EPA unadjusted")
+    ax.set_ylabel("simulated energy from the wall (kWh/100 km)")
+    ax.set_title("EPA dynamometer tests: simulated against measured (dashed: +-5 %)")
+    ax.legend(loc="upper left", fontsize="small")
+    ax.grid(alpha=0.3)
+    return figure
+
+
+def run(
+    out_dir: Path,
+    vehicles: str | Path | None = None,
+    parameters_file: str | Path | None = None,
+    correct_drag: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> ValidationResult:
+    """Read the test car list (`vehicles`; None: the packaged 2022 file), fit the fleet
+    parameters on it (or read them from `parameters_file`), simulate every configuration and
+    write the tables, figure and report to `out_dir`, locked for the run."""
+    step = progress or (lambda message: None)
+    step("reading the test car list")
+    cars = read_test_car_list(vehicles)
+    if cars.configurations.empty:
+        raise EvptError(f"test car list {cars.source}: no configuration can be simulated")
+    fixed = test_car.read_parameters(parameters_file) if parameters_file else None
+    out_dir = atomic.output_folder(out_dir, field="--out")
+    with atomic.folder_lock(out_dir):
+        if fixed is None:
+            parameters, fit = fit_parameters(cars.configurations, correct_drag, step)
+        else:
+            parameters, fit = fixed, {"method": f"fixed, read from {parameters_file}"}
+        step("simulating every configuration with the fleet parameters")
+        results = simulate_fleet(cars.configurations, parameters, correct_drag)
+        summary = summary_table(results)
+        report = report_markdown(cars, results, summary, parameters, fit, correct_drag)
+        files = [
+            atomic.write_csv(out_dir / "results.csv", results, float_format="%.6g"),
+            atomic.write_csv(out_dir / "excluded.csv", cars.excluded),
+            atomic.write_csv(out_dir / "notes.csv", cars.notes),
+            atomic.write_csv(out_dir / "summary.csv", summary, float_format="%.6g"),
+            atomic.write_text(
+                out_dir / "parameters.json",
+                test_car.parameters_json(parameters, str(cars.source), fit),
+            ),
+        ]
+        files += save(draw_simulated_vs_measured(results), out_dir / "simulated_vs_measured")
+        files.append(atomic.write_text(out_dir / "report.md", report))
+    return ValidationResult(results, summary, parameters, fixed is None, report, files)
+
+
+def report_markdown(
+    cars: TestCarList,
+    results: pd.DataFrame,
+    summary: pd.DataFrame,
+    parameters: FleetParameters,
+    fit: dict,
+    correct_drag: bool,
+) -> str:
+    """The validation report: what was simulated, the fleet parameters, the errors, the
+    figure, the largest errors, and the excluded configurations with their reasons."""
+    n_ok = len(cars.configurations)
+    n_all = n_ok + len(cars.excluded)
+    lines = [
+        "# Validation against EPA dynamometer tests",
+        "",
+        f"Test car list: `{cars.source}`. {n_ok} of {n_all} vehicle configurations simulated "
+        f"({100.0 * n_ok / n_all:.0f} %); {len(cars.excluded)} excluded (below), "
+        f"{len(cars.notes)} notes on the data (`notes.csv`). Rules: docs/validation.md.",
+        "",
+        "Energies are from the wall, kWh/100 km, as EPA's unadjusted charge-depleting UDDS "
+        "(city) and highway results; the simulated energy from the battery's cells is in "
+        "`results.csv` too.",
+        "",
+        "## Fleet parameters",
+        "",
+        f"{'Fitted on this file' if 'simulations' in fit else 'Fixed'}: {fit.get('method')}."
+        + (f" {fit['simulations']} simulations of the fleet." if "simulations" in fit else ""),
+        "",
+        *markdown_table(
+            pd.DataFrame(
+                [
+                    ("charger efficiency (wall to cells)", f"{parameters.charger_efficiency:.3f}"),
+                    ("auxiliary power (W)", f"{parameters.auxiliary_power_w:.0f}"),
+                    ("machine loss size exponent beta", f"{parameters.loss_size_exponent:.3f}"),
+                ],
+                columns=["parameter", "value"],
+            )
+        ),
+        "",
+    ]
+    if fit.get("at_bound"):
+        lines += [f"At a bound of the fit: {', '.join(fit['at_bound'])}.", ""]
+    if not correct_drag:
+        lines += ["The machines' no-load drag is left in the coast-down curves (rule 2 off).", ""]
+    shown = summary.copy()
+    lines += [
+        "## Errors",
+        "",
+        *markdown_table(shown.round(2)),
+        "",
+        "![simulated against measured](simulated_vs_measured.png)",
+        "",
+        "## Largest errors",
+        "",
+    ]
+    ok = results[results["feasible"]].copy()
+    ok["abs"] = ok["error_percent"].abs()
+    worst = ok.sort_values("abs", ascending=False).head(10)
+    lines += [
+        *markdown_table(
+            worst[
+                [
+                    "config_id",
+                    "test",
+                    "measured_wall_kwh_per_100km",
+                    "simulated_wall_kwh_per_100km",
+                    "error_percent",
+                ]
+            ].round(2)
+        ),
+        "",
+    ]
+    infeasible = results[~results["feasible"]]
+    if len(infeasible):
+        lines += ["## Designs that cannot follow a test", ""]
+        lines += [*markdown_table(infeasible[["config_id", "test", "infeasible_reason"]]), ""]
+    lines += ["## Excluded configurations", ""]
+    lines += (
+        markdown_table(cars.excluded[["config_id", "reason"]]) if len(cars.excluded) else ["None."]
+    )
+    lines.append("")
+    return "\n".join(lines)
