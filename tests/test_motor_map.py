@@ -16,6 +16,7 @@ import pytest
 from evpowertrain import EvptError, load_motor_map
 from evpowertrain.model.motor_map import (
     MAP_FORMAT,
+    RPM_PER_RAD_S,
     efficiency_from_loss,
     electric_power_w,
     envelope_torque_nm,
@@ -162,6 +163,12 @@ def nan_loss():
         ({"loss_w": [[100.0] * 4] * 4}, r"loss_w.*shape \(4, 4\)"),
         ({"rated_power_kw": -1.0}, r"rated_power_kw"),
         ({"speed_rpm": [100.0, 2625.0, 5250.0, 10500.0]}, r"speed_rpm\[0\]"),
+        (
+            {"no_load_drag_w": [0.0, 10.0, 20.0]},
+            r"no_load_drag_w = '3 values' is not allowed: 4, one per speed",
+        ),
+        ({"no_load_drag_w": [0.0, -1.0, 20.0, 30.0]}, r"no_load_drag_w\[1\] = -1"),
+        ({"no_load_drag_w": [0.0, 10.0, 1e6, 30.0]}, r"no_load_drag_w\[2\] = 1e\+06.*idle loss"),
     ],
 )
 def test_validation_errors_name_the_field(changes, field):
@@ -177,6 +184,20 @@ def test_efficiency_outside_0_1_is_rejected(bad):
     del raw["loss_w"]
     with pytest.raises(EvptError, match=r"efficiency\[2\]\[3\]"):
         motor_map_from_dict(raw)
+
+
+def test_no_load_drag_is_read_scaled_and_optional():
+    # A drag of 0, 10, 20, 30 W at the test map's speeds 0, 2625, 5250, 10500 rpm (80 kW):
+    # 7875 rpm, halfway from 5250 to 10500, gives 25 W at 80 kW; a 40 kW machine half of
+    # that; a map's losses scaled x 2 double it. Without the field there is none.
+    em = motor_map_from_dict(raw_map(no_load_drag_w=[0.0, 10.0, 20.0, 30.0]))
+    w = 7875.0 / RPM_PER_RAD_S
+    assert em.no_load_drag_w(np.array([w]), em.rated_power_kw)[0] == pytest.approx(25.0)
+    assert em.no_load_drag_w(np.array([w]), em.rated_power_kw / 2)[0] == pytest.approx(12.5)
+    assert em.with_losses_scaled(2.0).no_load_drag_w(np.array([w]), em.rated_power_kw)[
+        0
+    ] == pytest.approx(50.0)
+    assert motor_map_from_dict(raw_map()).no_load_drag_w(np.array([w]), 80.0) is None
 
 
 def test_missing_field_is_named():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -156,14 +157,30 @@ def validation_command(
         bool,
         typer.Option(help="leave the machines' no-load drag in the coast-down curves"),
     ] = False,
+    top_speed_kmh: Annotated[
+        float | None,
+        typer.Option(
+            help="stretch the machine map so every car's machines top out at this road speed"
+        ),
+    ] = None,
 ) -> None:
     """Validate against EPA dynamometer tests: simulated and measured wall energy of every
     car, city and highway, after fitting three fleet-wide parameters (docs/validation.md)."""
+    from evpowertrain.fleet.epa import read_test_car_list
+    from evpowertrain.fleet.test_car import read_parameters
     from evpowertrain.studies import validation
 
+    if top_speed_kmh is not None and not (
+        math.isfinite(top_speed_kmh) and 20 < top_speed_kmh < 600
+    ):
+        raise EvptError(
+            f"--top-speed-kmh = {top_speed_kmh:g} is not allowed: a road speed of 20-600 km/h"
+        )
+    cars = read_test_car_list(vehicles)  # bad input fails here, before the spinner shows
+    fixed = read_parameters(parameters) if parameters else None
     with _stage_spinner() as on_stage:
         result = validation.run(
-            out, vehicles, parameters, correct_drag=not keep_machine_drag, progress=on_stage
+            out, cars, fixed, not keep_machine_drag, top_speed_kmh, progress=on_stage
         )
     table = Table("test", "configurations", "MAE %", "bias %", "worst %", "worst case")
     for row in result.summary.itertuples(index=False):

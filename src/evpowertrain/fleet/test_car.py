@@ -5,16 +5,19 @@ vehicle").
 Rules:
 1. Test mass: the Equivalent Test Weight, exactly (kerb mass = test mass, no payload; the
    design simulated is the vehicle's own case study, so eq. (22)-(23) give that mass back).
-2. Road load: EPA's target coast-down curve, less the drag of the car's machines spinning at
-   no torque. A coast-down is run with the machines turning, so their no-load loss is in
-   the curve, and the engine counts the machines' losses again; `machine_drag_curve` fits the
-   drag force, loss(speed, 0) / v, with A + B v + C v^2 between 10 and 130 km/h.
+2. Road load: EPA's target coast-down curve, less the drag of the car's machines turning at
+   no torque. A coast-down is run with the machines turning, so their shaft drag (iron and
+   mechanical loss, the map's `no_load_drag_w`) is in the curve, and the engine charges the
+   machines' whole loss again; `corrected_road_load` takes the drag force off the curve and
+   refits A + B v + C v^2 between 10 and 130 km/h, never leaving less than half the force.
 3. Topology: front-wheel drive is SM-SA, rear-wheel drive none/central, all-wheel drive
    DM-DA with the rated power split `AWD_FRONT_SHARE` = 0.5 front, 0.5 rear.
-4. Machines: the measured-anchored LEAF map (`MACHINE_MAP`) scaled to each machine's share of
-   the rated power, with its losses x (P / P_map)^(beta - 1): the size law of machine losses,
-   beta being a fleet parameter (beta = 1: losses in proportion to the rating, as the paper
-   scales; beta < 1: a larger machine loses less per kW, as geometrically similar machines do).
+4. Machines: the measured-anchored LEAF map (`MACHINE_MAP`) scaled along torque to each
+   machine's share of the rated power (its speed range kept, unless `top_speed_kmh` is
+   given), with its losses x (P / P_map)^(beta - 1): the size law of machine losses, beta
+   being a fleet parameter (beta = 1: losses in proportion to the rating, as the paper
+   scales; beta < 1: a larger machine loses less per kW, as geometrically similar machines
+   do).
 5. Gear: the N/V ratio gives the machine's speed per road speed, so the ratio is
    N/V x (2 pi / 60) / 0.44704 x r for the generic `WHEEL_RADIUS_M` (only ratio / r
    matters to the engine); without a usable N/V, the axle ratio. EPA's 1.00 axle ratios
@@ -31,6 +34,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -49,6 +53,8 @@ DRAG_FIT_KMH = (10.0, 130.0)
 RAD_S_PER_RPM = 2.0 * math.pi / 60.0
 MPS_PER_MPH = 0.44704
 TOPOLOGY = {"front": "SM-SA", "rear": "none/central", "all": "DM-DA"}
+#: Rule 2 never takes off more than leaves this share of the coast-down force.
+MIN_ROAD_LOAD_SHARE = 0.5
 
 
 class FleetParameters(BaseModel):
@@ -113,23 +119,53 @@ def machine_kw(car: pd.Series) -> float:
     return total * AWD_FRONT_SHARE if car["drive"] == "all" else total
 
 
-def machine_drag_curve(vehicle: Vehicle) -> tuple[float, float, float]:
-    """Rule 2: the drag force (N) at the wheels of the vehicle's case-study machines spinning
-    at no torque, fitted as A + B v + C v^2 (N, N s/m, N s^2/m^2) over `DRAG_FIT_KMH`."""
+def machine_drag_n(vehicle: Vehicle, speed_mps: np.ndarray) -> np.ndarray:
+    """Rule 2: the drag force (N) at the wheels of the vehicle's case-study machines turning at
+    no torque, at each road speed: the shaft part of their no-load loss (iron and mechanical,
+    the map's `no_load_drag_w`) over the speed; a map without it gives its whole loss at zero
+    torque."""
     cs = vehicle.case_study
     motor_map = vehicle.central_map
     machines = 2 if cs.topology == "DM-DA" else 1
-    peak_nm = motor_map.peak_torque_nm * (cs.machine_kw / machines) / motor_map.rated_power_kw
+    per_machine_kw = cs.machine_kw / machines
+    omega = np.asarray(speed_mps, dtype=float) / vehicle.body.wheel_radius_m * cs.gear_ratio
+    drag_w = motor_map.no_load_drag_w(omega, per_machine_kw)
+    if drag_w is None:
+        peak_nm = motor_map.scaled(per_machine_kw).peak_torque_nm
+        drag_w = np.array(
+            [
+                machine_loss_w(motor_map.loss, 0.0, w, peak_nm, motor_map.max_speed_rad_s)
+                for w in omega
+            ]
+        )
+    return machines * drag_w / np.asarray(speed_mps, dtype=float)
+
+
+def corrected_road_load(vehicle: Vehicle) -> tuple[dict[str, float], float]:
+    """Rule 2: the vehicle's coast-down curve less its machines' drag, refitted as
+    A + B v + C v^2 over `DRAG_FIT_KMH`; and the share of the drag taken off (1, unless the
+    whole drag would leave less than `MIN_ROAD_LOAD_SHARE` of the curve at some fitted speed,
+    or a curve negative below 250 km/h: then the largest share that does not)."""
+    cd = vehicle.body.coast_down
     speed = np.linspace(*DRAG_FIT_KMH, 61) / 3.6
-    omega = speed / vehicle.body.wheel_radius_m * cs.gear_ratio
-    loss_w = np.array(
-        [
-            machines * machine_loss_w(motor_map.loss, 0.0, w, peak_nm, motor_map.max_speed_rad_s)
-            for w in omega
-        ]
-    )
-    c, b, a = np.polyfit(speed, loss_w / speed, 2)
-    return float(a), float(b), float(c)
+    target = cd.a_n + cd.b_n_per_mps * speed + cd.c_n_per_mps2 * speed**2
+    drag = machine_drag_n(vehicle, speed)
+    share = float(min(1.0, np.min((1.0 - MIN_ROAD_LOAD_SHARE) * target / drag)))
+    check = np.linspace(0.0, 250.0, 251) / 3.6
+    while True:
+        c, b, a = np.polyfit(speed, target - share * drag, 2)
+        if a >= 0.0 and c >= 0.0 and np.all(a + b * check + c * check**2 >= 0.0):
+            curve = {"a_n": float(a), "b_n_per_mps": float(b), "c_n_per_mps2": float(c)}
+            return curve, share
+        share *= 0.9
+
+
+class TestCarVehicle(NamedTuple):
+    """A vehicle built from a test car, with how two of its rules came out."""
+
+    vehicle: Vehicle
+    gear_rule: str  # where the gear ratio came from (rule 5)
+    drag_share: float  # the share of the machines' drag taken off the curve (rule 2; 0: off)
 
 
 def vehicle_from_test_car(
@@ -137,13 +173,27 @@ def vehicle_from_test_car(
     parameters: FleetParameters,
     base: Vehicle | None = None,
     correct_drag: bool = True,
+    top_speed_kmh: float | None = None,
 ) -> Vehicle:
+    """`build_vehicle(...).vehicle`."""
+    return build_vehicle(car, parameters, base, correct_drag, top_speed_kmh).vehicle
+
+
+def build_vehicle(
+    car: pd.Series,
+    parameters: FleetParameters,
+    base: Vehicle | None = None,
+    correct_drag: bool = True,
+    top_speed_kmh: float | None = None,
+) -> TestCarVehicle:
     """The vehicle of one configuration (a row of `TestCarList.configurations`), by the rules
     of this module, with the fleet `parameters`; `base` (default: the LEAF baseline) gives
     the cells, gearbox efficiency and simulation settings. `correct_drag` False keeps EPA's
-    curve whole (rule 2 off)."""
+    curve whole (rule 2 off). `top_speed_kmh` stretches the map along speed so that the
+    machines reach their maximum speed at that road speed (rule 4's alternative; None: the
+    map's own speed range)."""
     base = base or load_vehicle()
-    ratio, _ = gear_ratio(car)
+    ratio, gear_rule = gear_ratio(car)
     per_machine_kw = machine_kw(car)
     target = {
         "a_n": float(car["coast_down_a_n"]),
@@ -164,6 +214,11 @@ def vehicle_from_test_car(
         },
         "machine": {
             "map_file": MACHINE_MAP,
+            "max_speed_rpm": (
+                None
+                if top_speed_kmh is None
+                else top_speed_kmh / 3.6 / WHEEL_RADIUS_M * ratio / RAD_S_PER_RPM
+            ),
             "loss_factor": (per_machine_kw / load_motor_map(MACHINE_MAP).rated_power_kw)
             ** (beta - 1.0),
         },
@@ -179,11 +234,6 @@ def vehicle_from_test_car(
     name = f"{car['make']} {car['model']} ({car['test_vehicle_id']}, {car['configuration']})"
     raw = base.model_copy(update={"name": name}).with_changes(**sections)
     if not correct_drag:
-        return raw
-    a, b, c = machine_drag_curve(raw)
-    road = {
-        "a_n": max(target["a_n"] - a, 0.0),
-        "b_n_per_mps": target["b_n_per_mps"] - b,
-        "c_n_per_mps2": max(target["c_n_per_mps2"] - c, 0.0),
-    }
-    return raw.with_changes(body={"coast_down": road})
+        return TestCarVehicle(raw, gear_rule, 0.0)
+    road, share = corrected_road_load(raw)
+    return TestCarVehicle(raw.with_changes(body={"coast_down": road}), gear_rule, share)

@@ -138,6 +138,8 @@ COMPONENTS = (
 )
 MOTOR_COMPONENTS = COMPONENTS[:5]
 INVERTER_COMPONENTS = COMPONENTS[5:]
+#: The components that brake the shaft at zero torque (the rest the battery feeds).
+SHAFT_COMPONENTS = ("iron_hysteresis", "iron_eddy", "iron_build", "mechanical")
 
 
 @dataclass(frozen=True)
@@ -290,12 +292,17 @@ def map_dict(
 ) -> dict:
     """The model's system loss on a speed (rpm) x torque (N m) grid as a map in the file format
     `evpowertrain.motor_map/1`, with the motoring envelope `max_torque_nm` (one value per
-    speed; generating is its mirror). Rounded as the files are: speeds 0.1 rpm, torques and
-    envelopes 0.01 N m, losses 0.1 W."""
+    speed; generating is its mirror), and `no_load_drag_w`: the part of the zero-torque loss
+    at each speed that brakes the shaft (iron and mechanical; not the field-weakening copper
+    or the inverter's, which the battery feeds), what a coast-down with the machine turning
+    measures. Rounded as the files are: speeds 0.1 rpm, torques and envelopes 0.01 N m,
+    losses 0.1 W."""
     speed_rpm = np.asarray(speed_rpm, dtype=float)
     torque_nm = np.asarray(torque_nm, dtype=float)
     loss = system_loss_w(model, speed_rpm[:, None] / RPM_PER_RAD_S, torque_nm[None, :])
     envelope = np.round(np.asarray(max_torque_nm, dtype=float), 2)
+    parts = loss_components_w(model, speed_rpm / RPM_PER_RAD_S, np.zeros_like(speed_rpm))
+    drag = sum(parts[name] for name in SHAFT_COMPONENTS)
     return {
         "format": MAP_FORMAT,
         "name": name,
@@ -305,6 +312,7 @@ def map_dict(
         "torque_nm": _rounded(torque_nm, 2),
         "max_torque_nm": _rounded(envelope, 2),
         "min_torque_nm": _rounded(-envelope, 2),
+        "no_load_drag_w": _rounded(drag, 1),
         "loss_w": [_rounded(row, 1) for row in loss],
     }
 

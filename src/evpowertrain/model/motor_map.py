@@ -58,6 +58,9 @@ class MotorMap:
     `loss` is loss / (peak_torque_nm * max_speed_rad_s) on a uniform (N_SPEED x N_TORQUE) grid
     over u in [0, 1], tau in [-1, 1]; `envelope_motoring` and `envelope_generating` are the
     torque limits / peak torque on N_ENVELOPE uniform speeds (generating ones negative).
+    `no_load_drag`, where the map file gives it (`no_load_drag_w`), is the part of the
+    zero-torque loss that brakes the shaft, / (peak_torque_nm * max_speed_rad_s), on N_SPEED
+    uniform speeds; None where it does not.
     """
 
     name: str
@@ -68,6 +71,16 @@ class MotorMap:
     loss: np.ndarray
     envelope_motoring: np.ndarray
     envelope_generating: np.ndarray
+    no_load_drag: np.ndarray | None = None
+
+    def no_load_drag_w(self, speed_rad_s, power_kw: float) -> np.ndarray | None:
+        """Shaft drag loss (W) at zero torque of a machine of `power_kw` at the given speeds;
+        None where the map does not give it."""
+        if self.no_load_drag is None:
+            return None
+        u = np.asarray(speed_rad_s, dtype=float) / self.max_speed_rad_s
+        scale = self.scaled(power_kw).peak_torque_nm * self.max_speed_rad_s
+        return np.interp(u, np.linspace(0.0, 1.0, N_SPEED), self.no_load_drag) * scale
 
     def scaled(self, power_kw: float) -> MachineScale:
         """A machine of `power_kw` rating: torque axis x power_kw / rated_power_kw."""
@@ -90,6 +103,7 @@ class MotorMap:
             loss=self.loss,
             envelope_motoring=self.envelope_motoring,
             envelope_generating=self.envelope_generating,
+            no_load_drag=self.no_load_drag,
         )
 
     def with_losses_scaled(self, factor: float) -> MotorMap:
@@ -101,6 +115,7 @@ class MotorMap:
             name=f"{self.name} (losses x {factor:.4g})",
             source=f"{self.source}; losses x {factor:.6g}",
             loss=self.loss * factor,
+            no_load_drag=None if self.no_load_drag is None else self.no_load_drag * factor,
         )
 
     def efficiency(self, torque_nm: np.ndarray, speed_rad_s: np.ndarray) -> np.ndarray:
@@ -303,6 +318,7 @@ def motor_map_from_dict(raw: dict, label: str = "motor map") -> MotorMap:
     along_speed = np.array([np.interp(u, u_src, loss[:, j]) for j in range(torque.size)]).T
     resampled = np.array([np.interp(tau * peak, torque, row) for row in along_speed])
     u_env = np.linspace(0.0, 1.0, N_ENVELOPE)
+    drag = _no_load_drag(raw, speed_rpm, loss[:, np.argmin(np.abs(torque))], label)
     return MotorMap(
         name=str(raw.get("name", label)),
         source=str(raw.get("source", "")),
@@ -312,7 +328,26 @@ def motor_map_from_dict(raw: dict, label: str = "motor map") -> MotorMap:
         loss=np.ascontiguousarray(resampled / (peak * w_max)),
         envelope_motoring=np.interp(u_env, u_src, t_max) / peak,
         envelope_generating=np.interp(u_env, u_src, t_min) / peak,
+        no_load_drag=None if drag is None else np.interp(u, u_src, drag) / (peak * w_max),
     )
+
+
+def _no_load_drag(raw: dict, speed_rpm: np.ndarray, idle_w: np.ndarray, label: str):
+    """The optional `no_load_drag_w` (W, one per speed): >= 0 and at most the loss at the
+    torque nearest zero (`idle_w`), 1 W of rounding allowed; None where the file has none."""
+    if "no_load_drag_w" not in raw:
+        return None
+    field = f"{label}: no_load_drag_w"
+    drag = _numbers(raw["no_load_drag_w"], field, "a list of numbers, one per speed")
+    if drag.shape != speed_rpm.shape:
+        raise invalid(field, f"{drag.size} values", f"{speed_rpm.size}, one per speed")
+    bad = np.flatnonzero(~np.isfinite(drag) | (drag < 0) | (drag > idle_w + 1.0))
+    if bad.size:
+        i = int(bad[0])
+        raise invalid(
+            f"{field}[{i}]", float(drag[i]), f"a loss from 0 to the idle loss {idle_w[i]:.1f} W"
+        )
+    return drag
 
 
 def _vector(raw: dict, key: str, label: str) -> np.ndarray:

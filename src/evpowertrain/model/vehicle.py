@@ -27,7 +27,12 @@ from pydantic import (
 )
 
 from evpowertrain.errors import EvptError, invalid, kind_of, read_text, unknown_name
-from evpowertrain.model.motor_map import MotorMap, load_motor_map, packaged_map_name
+from evpowertrain.model.motor_map import (
+    RPM_PER_RAD_S,
+    MotorMap,
+    load_motor_map,
+    packaged_map_name,
+)
 from evpowertrain.model.road_load import road_load_coefficients
 from evpowertrain.model.sizing import case_study_powertrain_mass_kg
 
@@ -140,10 +145,14 @@ class Machine(_Model):
     """Central machine: a map file (packaged name or path) scaled along torque to any rating.
 
     `loss_factor` multiplies the map's losses at every operating point (1: the map as it is);
-    the fleet validation uses it for the size law of machine losses (docs/validation.md)."""
+    the fleet validation uses it for the size law of machine losses (docs/validation.md).
+    `max_speed_rpm` stretches the map along speed to that maximum speed, at the same rated
+    power (so its peak torque falls as its speed range grows); efficiency at corresponding
+    points is unchanged."""
 
     map_file: str
     loss_factor: Positive = 1.0
+    max_speed_rpm: Annotated[float, Field(gt=100, lt=100_000)] | None = None
 
 
 class InWheelMachine(_Model):
@@ -334,6 +343,9 @@ class Vehicle(_Model):
         """The central machine's map, as loaded from its file, with its losses x
         `machine.loss_factor`."""
         loaded = _load_map(self.machine.map_file, self.base_dir)
+        if self.machine.max_speed_rpm is not None:
+            top = self.machine.max_speed_rpm / RPM_PER_RAD_S
+            loaded = loaded.derived(loaded.max_speed_rad_s / top, top, f"{loaded.name}, stretched")
         return loaded.with_losses_scaled(self.machine.loss_factor)
 
     @cached_property

@@ -23,7 +23,7 @@ from evpowertrain import files as atomic
 from evpowertrain.errors import EvptError
 from evpowertrain.evaluation import evaluate
 from evpowertrain.fleet import test_car
-from evpowertrain.fleet.epa import CITY, HIGHWAY, TestCarList, read_test_car_list
+from evpowertrain.fleet.epa import CITY, HIGHWAY, TestCarList
 from evpowertrain.fleet.test_car import FleetParameters
 from evpowertrain.model import sizing
 from evpowertrain.reporting.front_figures import save
@@ -42,6 +42,8 @@ RESULT_COLUMNS = (
     "simulated_battery_kwh_per_100km",
     "feasible",
     "infeasible_reason",
+    "gear_rule",
+    "machine_drag_share",
 )
 
 
@@ -56,14 +58,20 @@ class ValidationResult:
 
 
 def simulate_fleet(
-    cars: pd.DataFrame, parameters: FleetParameters, correct_drag: bool = True
+    cars: pd.DataFrame,
+    parameters: FleetParameters,
+    correct_drag: bool = True,
+    top_speed_kmh: float | None = None,
 ) -> pd.DataFrame:
     """One row per configuration and test (`RESULT_COLUMNS`): measured and simulated wall
-    energy (kWh/100 km), the error (%), the simulated energy from the battery's cells, and
-    feasibility with the reason where the design cannot follow the test."""
+    energy (kWh/100 km), the error (%), the simulated energy from the battery's cells,
+    feasibility with the reason where the design cannot follow the test, the gear rule used
+    and the share of the machines' drag taken off the coast-down curve (`fleet/test_car.py`)."""
     rows = []
     for _, car in cars.iterrows():
-        vehicle = test_car.vehicle_from_test_car(car, parameters, correct_drag=correct_drag)
+        vehicle, gear_rule, drag_share = test_car.build_vehicle(
+            car, parameters, correct_drag=correct_drag, top_speed_kmh=top_speed_kmh
+        )
         batch = sizing.case_study_batch(vehicle)
         for test, cycle in CYCLES.items():
             sim = evaluate(vehicle, batch, cycle, cycle).iloc[0]
@@ -82,13 +90,18 @@ def simulate_fleet(
                     "simulated_battery_kwh_per_100km": float(sim["energy_kwh_per_100km"]),
                     "feasible": bool(sim["feasible"]),
                     "infeasible_reason": sim["infeasible_reason"],
+                    "gear_rule": gear_rule,
+                    "machine_drag_share": drag_share,
                 }
             )
     return pd.DataFrame(rows, columns=list(RESULT_COLUMNS))
 
 
 def fit_parameters(
-    cars: pd.DataFrame, correct_drag: bool = True, progress: Callable[[str], None] | None = None
+    cars: pd.DataFrame,
+    correct_drag: bool = True,
+    progress: Callable[[str], None] | None = None,
+    top_speed_kmh: float | None = None,
 ) -> tuple[FleetParameters, dict]:
     """The fleet parameters that minimise the squared relative errors of every feasible
     configuration's city and highway wall energy (scipy's bounded trust-region least squares,
@@ -99,7 +112,7 @@ def fit_parameters(
     def residuals(x: np.ndarray) -> np.ndarray:
         calls[0] += 1
         step(f"fitting the fleet parameters: simulation {calls[0]}")
-        table = simulate_fleet(cars, FleetParameters.from_array(x), correct_drag)
+        table = simulate_fleet(cars, FleetParameters.from_array(x), correct_drag, top_speed_kmh)
         error = table["error_percent"].to_numpy() / 100.0
         return np.where(table["feasible"].to_numpy(), error, 0.0)
 
@@ -146,18 +159,19 @@ def summary_table(results: pd.DataFrame) -> pd.DataFrame:
     city = ok[ok["test"] == CITY].set_index("config_id")
     highway = ok[ok["test"] == HIGHWAY].set_index("config_id")
     both = city.index.intersection(highway.index)
-    sim = city.loc[both, "simulated_wall_kwh_per_100km"] / highway.loc[
-        both, "simulated_wall_kwh_per_100km"
-    ]
-    measured = city.loc[both, "measured_wall_kwh_per_100km"] / highway.loc[
-        both, "measured_wall_kwh_per_100km"
-    ]
+    sim = (
+        city.loc[both, "simulated_wall_kwh_per_100km"]
+        / highway.loc[both, "simulated_wall_kwh_per_100km"]
+    )
+    measured = (
+        city.loc[both, "measured_wall_kwh_per_100km"]
+        / highway.loc[both, "measured_wall_kwh_per_100km"]
+    )
     ratio_error = 100.0 * (sim / measured - 1.0)
     worst = None
     if len(both):
-        worst = city.loc[ratio_error.abs().idxmax()].copy()
-        worst["config_id"], worst["error_percent"] = ratio_error.abs().idxmax(), ratio_error.max()
-        worst["error_percent"] = float(ratio_error.loc[worst["config_id"]])
+        at = ratio_error.abs().idxmax()
+        worst = pd.Series({"config_id": at, "error_percent": float(ratio_error.loc[at])})
     rows.append(_summary_row("city/highway ratio", ratio_error, worst))
     return pd.DataFrame(rows)
 
@@ -207,30 +221,33 @@ def draw_simulated_vs_measured(results: pd.DataFrame) -> Figure:
 
 def run(
     out_dir: Path,
-    vehicles: str | Path | None = None,
-    parameters_file: str | Path | None = None,
+    cars: TestCarList,
+    fixed: FleetParameters | None = None,
     correct_drag: bool = True,
+    top_speed_kmh: float | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> ValidationResult:
-    """Read the test car list (`vehicles`; None: the packaged 2022 file), fit the fleet
-    parameters on it (or read them from `parameters_file`), simulate every configuration and
-    write the tables, figure and report to `out_dir`, locked for the run."""
+    """Fit the fleet parameters on the test car list `cars` (`read_test_car_list`), or take
+    `fixed` ones (`test_car.read_parameters`), simulate every configuration and write the
+    tables, figure and report to `out_dir`, locked for the run."""
     step = progress or (lambda message: None)
-    step("reading the test car list")
-    cars = read_test_car_list(vehicles)
     if cars.configurations.empty:
         raise EvptError(f"test car list {cars.source}: no configuration can be simulated")
-    fixed = test_car.read_parameters(parameters_file) if parameters_file else None
     out_dir = atomic.output_folder(out_dir, field="--out")
     with atomic.folder_lock(out_dir):
         if fixed is None:
-            parameters, fit = fit_parameters(cars.configurations, correct_drag, step)
+            parameters, fit = fit_parameters(cars.configurations, correct_drag, step, top_speed_kmh)
         else:
-            parameters, fit = fixed, {"method": f"fixed, read from {parameters_file}"}
+            parameters, fit = fixed, {"method": "fixed, given with --parameters"}
         step("simulating every configuration with the fleet parameters")
-        results = simulate_fleet(cars.configurations, parameters, correct_drag)
+        results = simulate_fleet(cars.configurations, parameters, correct_drag, top_speed_kmh)
         summary = summary_table(results)
         report = report_markdown(cars, results, summary, parameters, fit, correct_drag)
+        if top_speed_kmh is not None:
+            report += (
+                f"\nThe machine map is stretched along speed so that every car's machines reach "
+                f"their maximum speed at {top_speed_kmh:g} km/h (--top-speed-kmh).\n"
+            )
         files = [
             atomic.write_csv(out_dir / "results.csv", results, float_format="%.6g"),
             atomic.write_csv(out_dir / "excluded.csv", cars.excluded),
