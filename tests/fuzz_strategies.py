@@ -56,7 +56,7 @@ def small_map() -> dict[str, Any]:
     ns, nt = len(m["speed_rpm"]), len(m["torque_nm"])
     si = sorted({*range(0, ns, 6), ns - 1})
     ti = sorted({*range(0, nt, 7), nt - 1, m["torque_nm"].index(0.0)})
-    for key in ("speed_rpm", "max_torque_nm", "min_torque_nm"):
+    for key in ("speed_rpm", "max_torque_nm", "min_torque_nm", "no_load_drag_w"):
         m[key] = [m[key][i] for i in si]
     m["torque_nm"] = [m["torque_nm"][j] for j in ti]
     m["loss_w"] = [[MAP["loss_w"][i][j] for j in ti] for i in si]

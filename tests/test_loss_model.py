@@ -108,7 +108,8 @@ def test_the_starting_point_lies_within_the_bounds():
 
 def test_the_assumed_coefficients_give_the_superseded_map_byte_for_byte():
     """scripts/make_motor_map.py's PMSM model is this model with v_max = sqrt(1 + x_q^2),
-    a_hyst = a_eddy = 0 and k_build = 1: rendered on the old map's grid, it is the old file."""
+    a_hyst = a_eddy = 0 and k_build = 1: rendered on the old map's grid, it is the old file
+    (which predates the optional no_load_drag_w field)."""
     text = (resources.files("evpowertrain") / "data" / "maps" / "leaf_80kw_pmsm.json").read_text()
     old = json.loads(text)
     doc = map_dict(
@@ -119,6 +120,7 @@ def test_the_assumed_coefficients_give_the_superseded_map_byte_for_byte():
         name=old["name"],
         source=old["source"],
     )
+    del doc["no_load_drag_w"]
     assert map_file_text(doc) == text
 
 
@@ -135,3 +137,21 @@ def test_map_dict_is_a_valid_map_with_the_file_rounding(hand):
     assert doc["min_torque_nm"] == [-280.0, -280.0, -152.79]
     assert all(v == round(v, 1) for row in doc["loss_w"] for v in row)
     motor_map_from_dict(doc)
+
+
+def test_the_no_load_drag_is_the_iron_and_mechanical_loss_at_zero_torque(hand):
+    # At zero torque and w = 2 w_b (5456.74 rpm): psi_d = min(1, sqrt(2^2 / 2^2 - 0)) = 1, no
+    # field-weakening current, so the whole loss is iron and mechanical:
+    #   hysteresis 80000 x 0.002 x 2 x 1 = 320 W, eddy 80000 x 0.001 x 4 x 1 = 320 W,
+    #   build 0.5 x 640 = 320 W, mechanical 144 W: 1104 W, all of it shaft drag.
+    # At w = 4 w_b (10913.5 rpm): psi_d = sqrt(4 / 16) = 0.5, i_d = 0.8 x 0.5 = 0.4:
+    #   hysteresis 80000 x 0.002 x 4 x (0.25 + 0.4) = 416 W, eddy 80000 x 0.001 x 16 x
+    #   (0.25 + 0.8) = 1344 W, build 880 W, mechanical 80000 x (0.002 + 0.0064) = 672 W: 3312 W
+    #   of drag; the copper 80000 x 0.05 x 0.16 = 640 W and the inverter 80000 x (0.02 x 0.4 +
+    #   0.01 x 0.16) = 768 W are fed by the battery, not the shaft.
+    rpm = [0.0, 2 * W_B * 60 / (2 * math.pi), 4 * W_B * 60 / (2 * math.pi)]
+    doc = map_dict(hand, rpm, [-280.0, 0.0, 280.0], [280.0, 280.0, 140.0], name="h", source="")
+    drag = doc["no_load_drag_w"]
+    assert drag == pytest.approx([0.0, 1104.0, 3312.0], abs=0.06)
+    assert [row[1] for row in doc["loss_w"]] == pytest.approx([0.0, 1104.0, 4720.0], abs=0.06)
+    assert motor_map_from_dict(doc).no_load_drag is not None
