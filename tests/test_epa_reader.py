@@ -304,3 +304,27 @@ def test_the_packaged_file(epa):
         1,
         0,
     )
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "c", "needle"),
+    [
+        (-5.0, None, None, "Target Coef A = -5 lbf and C = 0.01945 lbf/mph**2 must not be"),
+        (None, -1.5, None, "is negative at"),
+    ],
+)
+def test_a_road_load_no_car_has_is_excluded_with_its_reason(epa, tmp_path, a, b, c, needle):
+    # The LEAF KWB115 configuration 0 with its A made -5 lbf, or its B -1.5 lbf/mph: with
+    # A = 25.89 and C = 0.01945 the force 25.89 - 1.5 v + 0.01945 v^2 has its minimum at
+    # v = 1.5 / (2 x 0.01945) = 38.6 mph, 25.89 - 28.92 = -3.03 lbf: negative.
+    picked = rows(epa, "LEAF", "KWB115", 0)
+    for column, value in (
+        ("Target Coef A (lbf)", a),
+        ("Target Coef B (lbf/mph)", b),
+        ("Target Coef C (lbf/mph**2)", c),
+    ):
+        if value is not None:
+            picked[column] = str(value)
+    cars = read(tmp_path, picked)
+    assert cars.configurations.empty
+    assert needle in cars.excluded["reason"].iloc[0]

@@ -13,9 +13,10 @@ import pytest
 
 from evpowertrain.cli import run
 from evpowertrain.errors import EvptError
+from evpowertrain.fleet import parameters as fleet_parameters
 from evpowertrain.fleet import test_car
 from evpowertrain.fleet.epa import CITY, HIGHWAY, PACKAGED_TEST_CARS, read_test_car_list
-from evpowertrain.fleet.test_car import FleetParameters
+from evpowertrain.fleet.parameters import FleetParameters
 from evpowertrain.model import sizing
 from evpowertrain.studies import validation
 
@@ -65,9 +66,9 @@ def cars(configurations, *ids):
     return configurations.loc[list(ids)].reset_index(drop=True)
 
 
-def build(configurations, config_id, parameters=PARAMETERS, correct_drag=True):
+def build(configurations, config_id, parameters=PARAMETERS, correct_drag=True):  # noqa: FBT002
     return test_car.vehicle_from_test_car(
-        configurations.loc[config_id], parameters, correct_drag=correct_drag
+        configurations.loc[config_id], parameters, test_car.BuildRules(correct_drag=correct_drag)
     )
 
 
@@ -232,7 +233,9 @@ def test_a_drag_larger_than_the_road_load_is_taken_off_only_in_part(configuratio
 
 
 @pytest.mark.parametrize("config_id", [BMW_I4, MODEL_Y_AWD])
-@pytest.mark.parametrize("beta", [test_car.BOUNDS[0][2], 1.0, test_car.BOUNDS[1][2]])
+@pytest.mark.parametrize(
+    "beta", [fleet_parameters.BOUNDS[0][2], 1.0, fleet_parameters.BOUNDS[1][2]]
+)
 def test_the_drag_correction_never_makes_a_negative_road_load(configurations, config_id, beta):
     """Every beta within the fit's bounds gives a vehicle, with a road load >= 0 up to
     250 km/h: the fit may try any of them. (With the map's own speed range, at beta = 1.5
@@ -278,7 +281,7 @@ def test_simulate_fleet_gives_a_row_per_configuration_and_test(configurations):
 def test_the_drag_correction_lowers_the_simulated_energy(configurations):
     fleet = cars(configurations, LEAF)
     corrected = validation.simulate_fleet(fleet, PARAMETERS)
-    whole = validation.simulate_fleet(fleet, PARAMETERS, correct_drag=False)
+    whole = validation.simulate_fleet(fleet, PARAMETERS, test_car.BuildRules(correct_drag=False))
     # The machines' drag counted twice with EPA's curve whole: more energy, on both tests.
     assert (whole["simulated_wall_kwh_per_100km"] > corrected["simulated_wall_kwh_per_100km"]).all()
 
@@ -351,18 +354,18 @@ def test_summary_ratio_needs_both_tests():
 def test_fit_parameters_lowers_the_error_within_the_bounds(configurations):
     fleet = cars(configurations, LEAF, MODEL_3_RWD, BMW_IX)
     parameters, info = validation.fit_parameters(fleet)
-    low, high = test_car.BOUNDS
+    low, high = fleet_parameters.BOUNDS
     x = parameters.as_array()
     assert np.all(x >= np.array(low)) and np.all(x <= np.array(high)), x
 
     def rms(p):
         return float(np.sqrt(np.mean(validation.simulate_fleet(fleet, p)["error_percent"] ** 2)))
 
-    start, fitted = rms(test_car.START), rms(parameters)
+    start, fitted = rms(fleet_parameters.START), rms(parameters)
     # At the start the errors' rms is 7.5 %; the fit brings it to about 5 %.
     assert fitted < 0.8 * start, (start, fitted)
     assert info["rms_error_percent"] == pytest.approx(fitted, rel=1e-9)
-    assert info["start"] == test_car.START.model_dump()
+    assert info["start"] == fleet_parameters.START.model_dump()
     assert info["simulations"] >= 4  # at least the start and a finite-difference Jacobian
     assert set(info["bounds"]) == set(FleetParameters.model_fields)
 
@@ -419,9 +422,11 @@ def test_validation_command_end_to_end(epa, tmp_path, capsys):
     assert summary["test"].tolist() == [CITY, HIGHWAY, "city/highway ratio"]
     assert summary["configurations"].tolist() == [2, 2, 2]
     # parameters.json: the values given, back, and where they came from.
-    assert test_car.read_parameters(out / "parameters.json") == PARAMETERS
+    # mine.json says nothing of where it was fitted, so neither does this run's.
+    assert fleet_parameters.read_parameters(out / "parameters.json") == (PARAMETERS, None)
     written = json.loads((out / "parameters.json").read_text())
-    assert written["fitted_on"] == vehicles and written["fit"]["method"].startswith("fixed")
+    assert written["fitted_on"] is None and written["fit"]["evaluated_on"] == vehicles
+    assert written["fit"]["method"] == f"fixed, read from {fixed}"
     assert (out / "simulated_vs_measured.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "<svg" in (out / "simulated_vs_measured.svg").read_text()
     report = (out / "report.md").read_text()
@@ -447,7 +452,7 @@ def test_validation_command_end_to_end(epa, tmp_path, capsys):
     )
     _, err = capsys.readouterr()
     assert status == 0, err
-    assert test_car.read_parameters(second / "parameters.json") == PARAMETERS
+    assert fleet_parameters.read_parameters(second / "parameters.json") == (PARAMETERS, None)
     results = pd.read_csv(second / "results.csv", keep_default_na=False)
     assert results["config_id"].tolist() == [MODEL_Y_AWD, MODEL_Y_AWD, R1T_3, R1T_3]
     assert pd.read_csv(second / "excluded.csv").empty
@@ -456,7 +461,44 @@ def test_validation_command_end_to_end(epa, tmp_path, capsys):
 def test_parameters_file_may_be_the_bare_parameters(tmp_path):
     path = tmp_path / "bare.json"
     path.write_text(json.dumps(PARAMETERS.model_dump()))
-    assert test_car.read_parameters(path) == PARAMETERS
+    assert fleet_parameters.read_parameters(path) == (PARAMETERS, None)
+
+
+def test_parameters_json_keeps_where_they_were_fitted(tmp_path):
+    path = tmp_path / "p.json"
+    path.write_text(fleet_parameters.parameters_json(PARAMETERS, "2022.csv", {"method": "m"}))
+    assert fleet_parameters.read_parameters(path) == (PARAMETERS, "2022.csv")
+
+
+def test_a_row_no_vehicle_can_be_built_from_is_infeasible_with_its_reason(configurations):
+    # 100,000 hp is past the 2000 kW a machine may have: the row is kept, its tests reported
+    # infeasible with the reason, and the other cars are simulated.
+    cars = configurations.loc[[LEAF, MODEL_3_RWD]].copy()
+    cars.loc[LEAF, "rated_power_kw"] = 100_000 * 0.745699872
+    table = validation.simulate_fleet(cars, PARAMETERS)
+    leaf = table[table["config_id"] == LEAF]
+    assert not leaf["feasible"].any()
+    assert leaf["infeasible_reason"].str.startswith("no vehicle: ").all()
+    assert "machine_kw" in leaf["infeasible_reason"].iloc[0]
+    assert table[table["config_id"] == MODEL_3_RWD]["feasible"].all()
+
+
+def test_a_list_no_car_of_which_follows_the_tests_still_gets_its_report(
+    epa, configurations, tmp_path
+):
+    # Axle ratio 60 and no N/V: the LEAF's machine would pass its top speed at 23 km/h, so it
+    # follows neither test; the summary has no numbers and the report says n/a, no traceback.
+    from evpowertrain.fleet.epa import TestCarList
+
+    cars = configurations.loc[[LEAF]].copy()
+    cars["machine_rpm_per_mph"] = math.nan
+    cars["axle_ratio"] = 60.0
+    listed = TestCarList("one.csv", cars, pd.DataFrame(), pd.DataFrame())
+    fixed = (PARAMETERS, None, "mine.json")
+    result = validation.run(tmp_path / "out", listed, fixed)
+    assert not result.results["feasible"].any()
+    assert "machine speed" in result.results["infeasible_reason"].iloc[0]
+    assert "n/a" in result.report and "**missed**" in result.report
 
 
 @pytest.mark.parametrize(
@@ -466,6 +508,8 @@ def test_parameters_file_may_be_the_bare_parameters(tmp_path):
         ("charger efficiency 1.5", "charger_efficiency = 1.5 is not allowed"),
         ("unknown key", "key 'beta' is not recognised"),
         ("missing vehicles file", "no_such.csv is not allowed: a readable file"),
+        ("parameters a list", "p.json = [0.88, 300, 0.75] is not allowed: a JSON object"),
+        ("top speed nan", "--top-speed-kmh = nan is not allowed: a road speed of 20-600 km/h"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(epa, tmp_path, capsys, case, needle):
@@ -487,6 +531,11 @@ def test_bad_input_is_one_line_exit_2(epa, tmp_path, capsys, case, needle):
             _write_json(tmp_path / "p.json", {"parameters": {**good, "beta": 0.7}}),
         ],
         "missing vehicles file": lambda: ["--vehicles", str(tmp_path / "no_such.csv")],
+        "parameters a list": lambda: [
+            "--parameters",
+            _write_json(tmp_path / "p.json", [0.88, 300, 0.75]),
+        ],
+        "top speed nan": lambda: ["--top-speed-kmh", "nan"],
     }[case]()
     out_dir = tmp_path / "out"
     status = run(["study", "validation", "--out", str(out_dir), *args])

@@ -163,11 +163,16 @@ def validation_command(
             help="stretch the machine map so every car's machines top out at this road speed"
         ),
     ] = None,
+    regen_full_speed_kmh: Annotated[
+        float,
+        typer.Option(help="regeneration fades out below this road speed (0: none)"),
+    ] = 0.0,
 ) -> None:
     """Validate against EPA dynamometer tests: simulated and measured wall energy of every
     car, city and highway, after fitting three fleet-wide parameters (docs/validation.md)."""
     from evpowertrain.fleet.epa import read_test_car_list
-    from evpowertrain.fleet.test_car import read_parameters
+    from evpowertrain.fleet.parameters import read_parameters
+    from evpowertrain.fleet.test_car import BuildRules
     from evpowertrain.studies import validation
 
     if top_speed_kmh is not None and not (
@@ -176,12 +181,15 @@ def validation_command(
         raise EvptError(
             f"--top-speed-kmh = {top_speed_kmh:g} is not allowed: a road speed of 20-600 km/h"
         )
-    cars = read_test_car_list(vehicles)  # bad input fails here, before the spinner shows
-    fixed = read_parameters(parameters) if parameters else None
-    with _stage_spinner() as on_stage:
-        result = validation.run(
-            out, cars, fixed, not keep_machine_drag, top_speed_kmh, progress=on_stage
+    if not (math.isfinite(regen_full_speed_kmh) and 0 <= regen_full_speed_kmh <= 200):
+        raise EvptError(
+            f"--regen-full-speed-kmh = {regen_full_speed_kmh:g} is not allowed: 0-200 km/h"
         )
+    rules = BuildRules(not keep_machine_drag, top_speed_kmh, regen_full_speed_kmh)
+    cars = read_test_car_list(vehicles)  # bad input fails here, before the spinner shows
+    fixed = (*read_parameters(parameters), str(parameters)) if parameters else None
+    with _stage_spinner() as on_stage:
+        result = validation.run(out, cars, fixed, rules, progress=on_stage)
     table = Table("test", "configurations", "MAE %", "bias %", "worst %", "worst case")
     for row in result.summary.itertuples(index=False):
         table.add_row(

@@ -62,6 +62,7 @@ def engine_inputs(vehicle: Vehicle, batch: DesignBatch) -> engine.EngineInputs:
         max_speed_rad_s=np.where(in_wheel, maps[1].max_speed_rad_s, maps[0].max_speed_rad_s),
         map_id=map_id,
         brake_front_share=share,
+        regen_full_speed_mps=full * (vehicle.simulation.regen_full_speed_kmh / KMH_PER_MPS),
         adhesion_limited=np.full(n, adhesion.enabled),
         friction_coefficient=full * _or_nan(adhesion.friction_coefficient),
         front_static_load_share=full * _or_nan(adhesion.front_static_load_share),
@@ -153,7 +154,8 @@ def energy_kwh_per_100km(run: engine.CycleRun, column: str = "cells_j") -> np.nd
 
 def wall_energy_kwh_per_100km(vehicle: Vehicle, run: engine.CycleRun) -> np.ndarray:
     """Energy from the wall per 100 km (kWh) that puts back what the run drew from the cells:
-    the cells' energy over `charging.efficiency`; NaN where the design cannot follow the
+    the cells' energy over `charging.efficiency`; negative on a cycle that charges the cells
+    (downhill), where it is the wall energy saved; NaN where the design cannot follow the
     cycle."""
     return energy_kwh_per_100km(run) / vehicle.charging.efficiency
 

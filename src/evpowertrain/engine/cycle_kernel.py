@@ -14,6 +14,8 @@ search only the front shares that both axles' machines and tyres can take, so th
 if no share does. Where the machines are the smaller limit, the failure stays TORQUE or
 AXLES_TORQUE, as without adhesion. In braking, each axle's machines regenerate at most what
 its tyres transmit and the friction brakes take the rest: an energy effect, never a failure.
+Below `regen_full_speed_mps` (0 in the paper) regeneration fades out in proportion to the speed,
+the friction brakes taking the rest, as real cars blend them in to stop.
 
 The kernels take records (records.py): `Designs`, `MachineMaps`, `BatteryArrays`,
 `SplitSearch`, `CycleSteps` and `CycleOutputs`. `simulate_design` reads each field it needs
@@ -145,6 +147,7 @@ def simulate_design(d, designs, maps, battery, split, steps, out):
     charge, ocv_table = battery.capacity_c[d], battery.ocv_table
     aux_w = designs.auxiliary_w[d]
     brake_share = designs.brake_front_share[d]
+    regen_full_mps = designs.regen_full_speed_mps[d]
     adhesion = designs.adhesion_limited[d]
     mu, front_share = designs.friction_coefficient[d], designs.front_static_load_share[d]
     transfer = designs.cg_height_m[d] / designs.wheelbase_m[d]
@@ -249,6 +252,8 @@ def simulate_design(d, designs, maps, battery, split, steps, out):
                 else:
                     if adhesion and tw < -grip:  # regenerate what the tyres transmit
                         torque = machine_torque_nm(-grip / n, gear, eff)
+                    if v < regen_full_mps:  # regeneration fades out towards standstill
+                        torque *= v / regen_full_mps  # the friction brakes take the rest
                     limit = envelope_torque_nm(gen_f if a == 0 else gen_r, speed, peak_t, limit_w)
                     torque = max(torque, limit)  # the rest goes to the friction brakes
                     loss = n * loss_in_cell_w(loss_map, row, frac, torque, peak_t, limit_w)

@@ -36,10 +36,12 @@ class EngineInputs:
     the paper's form is A = M g C_r, B = 0, C = rho C_d A / 2). `map_id` indexes `loss_maps`,
     `envelope_motoring` and `envelope_generating` (normalised maps, see motor_map.py);
     `machines` is the count per axle (0: not driven); `brake_front_share` is the front's
-    share of braking torque, eq. (21). Where `adhesion_limited` (bool) is set, each axle
-    transmits at most `friction_coefficient` times its normal load, from the design's mass,
-    the front axle's static share `front_static_load_share` and the weight transfer of the
-    centre of gravity `cg_height_m` over the `wheelbase_m` (model/adhesion.py); elsewhere those
+    share of braking torque, eq. (21); below `regen_full_speed_mps` the machines regenerate
+    only v / regen_full_speed_mps of the braking torque and the friction brakes the rest.
+    Where `adhesion_limited` (bool) is set, each axle transmits at most `friction_coefficient`
+    times its normal load, from the design's mass, the front axle's static share
+    `front_static_load_share` and the weight transfer of the centre of gravity `cg_height_m`
+    over the `wheelbase_m` (model/adhesion.py); elsewhere those
     four are not read.
     """
 
@@ -57,6 +59,7 @@ class EngineInputs:
     max_speed_rad_s: np.ndarray = field(metadata=DESIGN)
     map_id: np.ndarray = field(metadata=DESIGN)
     brake_front_share: np.ndarray = field(metadata=DESIGN)
+    regen_full_speed_mps: np.ndarray = field(metadata=DESIGN)
     adhesion_limited: np.ndarray = field(metadata=DESIGN)
     friction_coefficient: np.ndarray = field(metadata=DESIGN)
     front_static_load_share: np.ndarray = field(metadata=DESIGN)

@@ -32,7 +32,9 @@ about the whole configuration). The rules, also in docs/validation.md:
    4.71 where their N/V means 7-12). Neither usable, or `# of Gears` other than 1, excludes.
 7. Power: `Rated Horsepower` missing, non-positive, or below 0.02 hp per lb of Equivalent Test
    Weight (Kona Electric, Niro Electric: 37 and 38 hp for 4000-4250 lb) excludes.
-8. A missing coast-down coefficient or test mass excludes; a negative B is kept.
+8. A missing coast-down coefficient or test mass excludes, and so does a curve that cannot be
+   a car's: A or C negative, or the force negative at some speed up to 250 km/h. A negative B
+   is kept when the force stays positive.
 9. A missing, unreadable or non-UTF-8 file, a file without one of `REQUIRED_COLUMNS`, or a file
    with no electric charge-depleting row is a one-line `EvptError`.
 
@@ -307,6 +309,8 @@ def _configuration(
     a_n = coefficients[0] * N_PER_LBF
     b_n_per_mps = coefficients[1] * N_PER_LBF / MPS_PER_MPH
     c_n_per_mps2 = coefficients[2] * N_PER_LBF / MPS_PER_MPH**2
+    if all(math.isfinite(c) for c in coefficients):
+        reasons += _road_load_reasons(coefficients)
     record |= {
         "coast_down_a_n": a_n,
         "coast_down_b_n_per_mps": b_n_per_mps,
@@ -355,6 +359,23 @@ def _configuration(
                     )
                 )
     return record, reasons, notes
+
+
+def _road_load_reasons(coefficients: list[float]) -> list[str]:
+    """Why a target road load A + B v + C v^2 (lbf, v in mph) cannot be a car's: A or C
+    negative, or the force negative at some speed up to 155 mph (250 km/h)."""
+    a, b, c = coefficients
+    if a < 0.0 or c < 0.0:
+        return [f"Target Coef A = {a:g} lbf and C = {c:g} lbf/mph**2 must not be negative."]
+    mph = np.linspace(0.0, 250.0 / 1.609344, 156)
+    force = a + b * mph + c * mph**2
+    if np.any(force < 0.0):
+        at = float(mph[np.argmin(force)])
+        return [
+            f"Target road load {a:g} + {b:g} v + {c:g} v^2 lbf is negative at {at:.0f} mph: "
+            "not a coast-down curve."
+        ]
+    return []
 
 
 def _gear(

@@ -31,18 +31,17 @@ Rules:
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from evpowertrain.errors import EvptError, read_json
+from evpowertrain.errors import EvptError
+from evpowertrain.fleet.parameters import FleetParameters
 from evpowertrain.model.motor_map import load_motor_map, machine_loss_w
-from evpowertrain.model.vehicle import Vehicle, load_vehicle, validation_error
+from evpowertrain.model.vehicle import Vehicle, load_vehicle
 
 MACHINE_MAP = "leaf_em57"
 WHEEL_RADIUS_M = 0.33
@@ -55,50 +54,6 @@ MPS_PER_MPH = 0.44704
 TOPOLOGY = {"front": "SM-SA", "rear": "none/central", "all": "DM-DA"}
 #: Rule 2 never takes off more than leaves this share of the coast-down force.
 MIN_ROAD_LOAD_SHARE = 0.5
-
-
-class FleetParameters(BaseModel):
-    """The fleet-wide parameters of the validation (at most three, none per vehicle)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=True)
-
-    charger_efficiency: float = Field(gt=0.5, le=1.0, description="wall to cells")
-    auxiliary_power_w: float = Field(ge=0.0, le=3000.0, description="constant, during the test")
-    loss_size_exponent: float = Field(ge=0.2, le=1.5, description="beta of rule 4")
-
-    def as_array(self) -> np.ndarray:
-        return np.array([self.charger_efficiency, self.auxiliary_power_w, self.loss_size_exponent])
-
-    @classmethod
-    def from_array(cls, x: np.ndarray) -> FleetParameters:
-        return cls(
-            charger_efficiency=float(x[0]),
-            auxiliary_power_w=float(x[1]),
-            loss_size_exponent=float(x[2]),
-        )
-
-
-#: Where the fit starts: 0.88 wall to cells, 300 W, beta = 0.75 (losses ~ P^(3/4)).
-START = FleetParameters(charger_efficiency=0.88, auxiliary_power_w=300.0, loss_size_exponent=0.75)
-#: The fit's bounds, in the order of `FleetParameters.as_array`.
-BOUNDS = ((0.6, 0.0, 0.2), (1.0, 2000.0, 1.5))
-
-
-def read_parameters(path: str | Path) -> FleetParameters:
-    """Fleet parameters from a `parameters.json` that `evpt study validation` wrote."""
-    path = Path(path)
-    raw = read_json(path, "fleet parameters")
-    values = raw.get("parameters", raw) if isinstance(raw, dict) else raw
-    try:
-        return FleetParameters.model_validate(values)
-    except ValidationError as exc:
-        raise validation_error(exc, f"fleet parameters {path.name}", FleetParameters) from None
-
-
-def parameters_json(parameters: FleetParameters, fitted_on: str, fit: dict) -> str:
-    """The text of `parameters.json`: the parameters, the file they were fitted on and how."""
-    doc = {"parameters": parameters.model_dump(), "fitted_on": fitted_on, "fit": fit}
-    return json.dumps(doc, indent=2) + "\n"
 
 
 def gear_ratio(car: pd.Series) -> tuple[float, str]:
@@ -152,12 +107,45 @@ def corrected_road_load(vehicle: Vehicle) -> tuple[dict[str, float], float]:
     drag = machine_drag_n(vehicle, speed)
     share = float(min(1.0, np.min((1.0 - MIN_ROAD_LOAD_SHARE) * target / drag)))
     check = np.linspace(0.0, 250.0, 251) / 3.6
-    while True:
+    for _ in range(60):  # 0.9^60 = 0.0018 of the drag: then none of it
         c, b, a = np.polyfit(speed, target - share * drag, 2)
         if a >= 0.0 and c >= 0.0 and np.all(a + b * check + c * check**2 >= 0.0):
-            curve = {"a_n": float(a), "b_n_per_mps": float(b), "c_n_per_mps2": float(c)}
-            return curve, share
+            return {"a_n": float(a), "b_n_per_mps": float(b), "c_n_per_mps2": float(c)}, share
         share *= 0.9
+    return cd.model_dump(), 0.0
+
+
+@dataclass(frozen=True)
+class BuildRules:
+    """The rules that can be switched: rule 2's drag correction (`correct_drag`), rule 4's
+    alternative speed range (`top_speed_kmh`: the machines reach their maximum speed at that
+    road speed; None: the map's own), and regeneration fading out below
+    `regen_full_speed_kmh` (`simulation.regen_full_speed_kmh`; 0: down to standstill)."""
+
+    correct_drag: bool = True
+    top_speed_kmh: float | None = None
+    regen_full_speed_kmh: float = 0.0
+
+    def describe(self) -> list[str]:
+        """Sentences for a report: how these rules differ from the defaults."""
+        lines = []
+        if not self.correct_drag:
+            lines.append("The machines' drag is left in the coast-down curves (rule 2 off).")
+        if self.top_speed_kmh is not None:
+            lines.append(
+                "The machine map is stretched along speed so that every car's machines reach "
+                f"their maximum speed at {self.top_speed_kmh:g} km/h."
+            )
+        if self.regen_full_speed_kmh > 0.0:
+            lines.append(
+                f"Regeneration fades out below {self.regen_full_speed_kmh:g} km/h, the friction "
+                "brakes taking the rest."
+            )
+        return lines
+
+
+#: The rules as docs/validation.md states them.
+DEFAULT_RULES = BuildRules()
 
 
 class TestCarVehicle(NamedTuple):
@@ -171,27 +159,23 @@ class TestCarVehicle(NamedTuple):
 def vehicle_from_test_car(
     car: pd.Series,
     parameters: FleetParameters,
+    rules: BuildRules = BuildRules(),
     base: Vehicle | None = None,
-    correct_drag: bool = True,
-    top_speed_kmh: float | None = None,
 ) -> Vehicle:
     """`build_vehicle(...).vehicle`."""
-    return build_vehicle(car, parameters, base, correct_drag, top_speed_kmh).vehicle
+    return build_vehicle(car, parameters, rules, base).vehicle
 
 
 def build_vehicle(
     car: pd.Series,
     parameters: FleetParameters,
+    rules: BuildRules = BuildRules(),
     base: Vehicle | None = None,
-    correct_drag: bool = True,
-    top_speed_kmh: float | None = None,
 ) -> TestCarVehicle:
     """The vehicle of one configuration (a row of `TestCarList.configurations`), by the rules
-    of this module, with the fleet `parameters`; `base` (default: the LEAF baseline) gives
-    the cells, gearbox efficiency and simulation settings. `correct_drag` False keeps EPA's
-    curve whole (rule 2 off). `top_speed_kmh` stretches the map along speed so that the
-    machines reach their maximum speed at that road speed (rule 4's alternative; None: the
-    map's own speed range)."""
+    of this module (`rules` for those that can be switched), with the fleet `parameters`;
+    `base` (default: the LEAF baseline) gives the cells, gearbox efficiency and simulation
+    settings."""
     base = base or load_vehicle()
     ratio, gear_rule = gear_ratio(car)
     per_machine_kw = machine_kw(car)
@@ -216,8 +200,8 @@ def build_vehicle(
             "map_file": MACHINE_MAP,
             "max_speed_rpm": (
                 None
-                if top_speed_kmh is None
-                else top_speed_kmh / 3.6 / WHEEL_RADIUS_M * ratio / RAD_S_PER_RPM
+                if rules.top_speed_kmh is None
+                else rules.top_speed_kmh / 3.6 / WHEEL_RADIUS_M * ratio / RAD_S_PER_RPM
             ),
             "loss_factor": (per_machine_kw / load_motor_map(MACHINE_MAP).rated_power_kw)
             ** (beta - 1.0),
@@ -230,10 +214,11 @@ def build_vehicle(
             "cells_parallel": float(CELLS_PARALLEL),
         },
         "charging": {"efficiency": parameters.charger_efficiency},
+        "simulation": {"regen_full_speed_kmh": rules.regen_full_speed_kmh},
     }
     name = f"{car['make']} {car['model']} ({car['test_vehicle_id']}, {car['configuration']})"
     raw = base.model_copy(update={"name": name}).with_changes(**sections)
-    if not correct_drag:
+    if not rules.correct_drag:
         return TestCarVehicle(raw, gear_rule, 0.0)
     road, share = corrected_road_load(raw)
     return TestCarVehicle(raw.with_changes(body={"coast_down": road}), gear_rule, share)

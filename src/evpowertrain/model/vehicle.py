@@ -86,7 +86,10 @@ class Body(_Model):
 
     The road load is given one of two ways, never both: the paper's rolling resistance, drag
     coefficient and frontal area (eq. 3), or a `[body.coast_down]` curve. In both, the grade
-    acts through the mass (M g sin theta) and inertia is M dv/dt."""
+    acts through the mass (M g sin theta) and inertia is M dv/dt. A coast-down curve is the
+    tested car's: its A stays as measured for every design, where the paper's M g C_r follows
+    each design's mass. So for sizing studies, where designs differ in mass, the paper's form
+    is the one that carries the effect of mass on rolling resistance."""
 
     kerb_mass_kg: Positive = Field(description="M_orig: mass of the case-study vehicle")
     payload_kg: NonNegative = 0.0
@@ -205,8 +208,8 @@ class Charging(_Model):
     drawn from the wall that the cells store again, so that it covers the charger, the cable
     and the battery's own loss while charging. Energy from the wall is the energy drawn from
     the cells over `efficiency` (evaluation.py: `wall_energy_kwh_per_100km`). The default,
-    0.85, is assumed: Level 2 (240 V) charging of the first LEAF, as owners measure it, is
-    about 0.84 (docs/validation.md gives the fleet's fitted value)."""
+    0.85, is assumed, a round figure for Level 2 (240 V) charging; the LEAF baseline gives its
+    own, 0.84, as owners measure it, and docs/validation.md the fleet's fitted value."""
 
     efficiency: Fraction = 0.85
 
@@ -247,6 +250,10 @@ class SimulationSettings(_Model):
     # says this keeps front braking >= rear, which holds only when phi_F >= phi_R. Set 0.5 to
     # enforce that (a braking-stability rule); 0 applies eq. (21) as printed.
     brake_min_front_share: Annotated[float, Field(ge=0, le=1)] = 0.0
+    # Below this road speed v the machines regenerate only v / regen_full_speed_kmh of the
+    # braking torque and the friction brakes take the rest, as real cars blend them in to
+    # stop; 0 (the paper) regenerates fully down to standstill.
+    regen_full_speed_kmh: Annotated[float, Field(ge=0, le=200)] = 0.0
     torque_split_steps: Annotated[int, Field(ge=2, le=1001)] = 5
     torque_split_refine: Annotated[int, Field(ge=0, le=100)] = 6
     accel_target_kmh: Positive = 100.0

@@ -19,13 +19,21 @@ import pandas as pd
 from matplotlib.figure import Figure
 from scipy.optimize import least_squares
 
+from evpowertrain import engine
 from evpowertrain import files as atomic
 from evpowertrain.errors import EvptError
-from evpowertrain.evaluation import evaluate
+from evpowertrain.evaluation import (
+    energy_kwh_per_100km,
+    engine_inputs,
+    failure_reason,
+    wall_energy_kwh_per_100km,
+)
 from evpowertrain.fleet import test_car
 from evpowertrain.fleet.epa import CITY, HIGHWAY, TestCarList
-from evpowertrain.fleet.test_car import FleetParameters
+from evpowertrain.fleet.parameters import BOUNDS, START, FleetParameters, parameters_json
+from evpowertrain.fleet.test_car import DEFAULT_RULES, BuildRules
 from evpowertrain.model import sizing
+from evpowertrain.model.cycles import load_cycle
 from evpowertrain.reporting.front_figures import save
 from evpowertrain.reporting.markdown import markdown_table
 
@@ -60,64 +68,82 @@ class ValidationResult:
 def simulate_fleet(
     cars: pd.DataFrame,
     parameters: FleetParameters,
-    correct_drag: bool = True,
-    top_speed_kmh: float | None = None,
+    rules: BuildRules = DEFAULT_RULES,
 ) -> pd.DataFrame:
     """One row per configuration and test (`RESULT_COLUMNS`): measured and simulated wall
     energy (kWh/100 km), the error (%), the simulated energy from the battery's cells,
-    feasibility with the reason where the design cannot follow the test, the gear rule used
-    and the share of the machines' drag taken off the coast-down curve (`fleet/test_car.py`)."""
+    whether the design follows the test (with the reason where it does not, or where no
+    vehicle could be built from the row), the gear rule used and the share of the machines'
+    drag taken off the coast-down curve (`fleet/test_car.py`)."""
+    cycles = {test: load_cycle(name) for test, name in CYCLES.items()}
     rows = []
     for _, car in cars.iterrows():
-        vehicle, gear_rule, drag_share = test_car.build_vehicle(
-            car, parameters, correct_drag=correct_drag, top_speed_kmh=top_speed_kmh
-        )
-        batch = sizing.case_study_batch(vehicle)
-        for test, cycle in CYCLES.items():
-            sim = evaluate(vehicle, batch, cycle, cycle).iloc[0]
-            measured = float(car[f"{test}_wall_kwh_per_100km"])
-            wall = float(sim["wall_energy_kwh_per_100km"])
+        try:
+            vehicle, gear_rule, drag_share = test_car.build_vehicle(car, parameters, rules)
+        except EvptError as exc:  # a row the reader took but no vehicle can be built from
+            for test in CYCLES:
+                rows.append(_row(car, test, math.nan, math.nan, False, f"no vehicle: {exc}"))
+            continue
+        inputs = engine_inputs(vehicle, sizing.case_study_batch(vehicle))
+        for test, cycle in cycles.items():
+            run = engine.run_cycle(inputs, cycle)
             rows.append(
-                {
-                    "config_id": car["config_id"],
-                    "make": car["make"],
-                    "model": car["model"],
-                    "test": test,
-                    "cycle": cycle,
-                    "measured_wall_kwh_per_100km": measured,
-                    "simulated_wall_kwh_per_100km": wall,
-                    "error_percent": 100.0 * (wall / measured - 1.0),
-                    "simulated_battery_kwh_per_100km": float(sim["energy_kwh_per_100km"]),
-                    "feasible": bool(sim["feasible"]),
-                    "infeasible_reason": sim["infeasible_reason"],
-                    "gear_rule": gear_rule,
-                    "machine_drag_share": drag_share,
-                }
+                _row(
+                    car,
+                    test,
+                    float(wall_energy_kwh_per_100km(vehicle, run)[0]),
+                    float(energy_kwh_per_100km(run)[0]),
+                    bool(run.status[0] == engine.OK),
+                    failure_reason(run, 0),
+                    gear_rule,
+                    drag_share,
+                )
             )
     return pd.DataFrame(rows, columns=list(RESULT_COLUMNS))
 
 
+def _row(car, test, wall, battery, feasible, reason, gear_rule="", drag_share=math.nan):
+    measured = float(car[f"{test}_wall_kwh_per_100km"])
+    return {
+        "config_id": car["config_id"],
+        "make": car["make"],
+        "model": car["model"],
+        "test": test,
+        "cycle": CYCLES[test],
+        "measured_wall_kwh_per_100km": measured,
+        "simulated_wall_kwh_per_100km": wall,
+        "error_percent": 100.0 * (wall / measured - 1.0),
+        "simulated_battery_kwh_per_100km": battery,
+        "feasible": feasible,
+        "infeasible_reason": reason,
+        "gear_rule": gear_rule,
+        "machine_drag_share": drag_share,
+    }
+
+
 def fit_parameters(
     cars: pd.DataFrame,
-    correct_drag: bool = True,
+    rules: BuildRules = DEFAULT_RULES,
     progress: Callable[[str], None] | None = None,
-    top_speed_kmh: float | None = None,
 ) -> tuple[FleetParameters, dict]:
-    """The fleet parameters that minimise the squared relative errors of every feasible
-    configuration's city and highway wall energy (scipy's bounded trust-region least squares,
-    from `test_car.START`); and what the fit did (a dict for parameters.json)."""
+    """The fleet parameters that minimise the squared relative errors of every configuration's
+    city and highway wall energy, 100 % for a test the design cannot follow (scipy's bounded
+    trust-region least squares, from `parameters.START`); and what the fit did (a dict for
+    parameters.json)."""
     step = progress or (lambda message: None)
     calls = [0]
 
     def residuals(x: np.ndarray) -> np.ndarray:
         calls[0] += 1
         step(f"fitting the fleet parameters: simulation {calls[0]}")
-        table = simulate_fleet(cars, FleetParameters.from_array(x), correct_drag, top_speed_kmh)
+        table = simulate_fleet(cars, FleetParameters.from_array(x), rules)
         error = table["error_percent"].to_numpy() / 100.0
-        return np.where(table["feasible"].to_numpy(), error, 0.0)
+        # A test the design cannot follow counts as a 100 % error, so that no parameter set
+        # gains by making a car fail.
+        return np.where(table["feasible"].to_numpy(), error, 1.0)
 
-    start = test_car.START.as_array()
-    low, high = (np.array(b, dtype=float) for b in test_car.BOUNDS)
+    start = START.as_array()
+    low, high = (np.array(b, dtype=float) for b in BOUNDS)
     fit = least_squares(
         residuals,
         start,
@@ -130,7 +156,7 @@ def fit_parameters(
     parameters = FleetParameters.from_array(fit.x)
     info = {
         "method": "scipy.optimize.least_squares (trf), relative errors of city and highway",
-        "start": test_car.START.model_dump(),
+        "start": START.model_dump(),
         "bounds": {
             name: [lo, hi]
             for name, lo, hi in zip(FleetParameters.model_fields, low, high, strict=True)
@@ -222,32 +248,33 @@ def draw_simulated_vs_measured(results: pd.DataFrame) -> Figure:
 def run(
     out_dir: Path,
     cars: TestCarList,
-    fixed: FleetParameters | None = None,
-    correct_drag: bool = True,
-    top_speed_kmh: float | None = None,
+    fixed: tuple[FleetParameters, str | None, str] | None = None,
+    rules: BuildRules = DEFAULT_RULES,
     progress: Callable[[str], None] | None = None,
 ) -> ValidationResult:
     """Fit the fleet parameters on the test car list `cars` (`read_test_car_list`), or take
-    `fixed` ones (`test_car.read_parameters`), simulate every configuration and write the
+    `fixed` ones (parameters, the list they were fitted on, the file they came from:
+    `parameters.read_parameters` and its path), simulate every configuration and write the
     tables, figure and report to `out_dir`, locked for the run."""
     step = progress or (lambda message: None)
     if cars.configurations.empty:
-        raise EvptError(f"test car list {cars.source}: no configuration can be simulated")
+        first = cars.excluded["reason"].iloc[0] if len(cars.excluded) else "no rows"
+        raise EvptError(
+            f"test car list {cars.source}: no configuration can be simulated "
+            f"({len(cars.excluded)} excluded; the first: {first})"
+        )
     out_dir = atomic.output_folder(out_dir, field="--out")
     with atomic.folder_lock(out_dir):
         if fixed is None:
-            parameters, fit = fit_parameters(cars.configurations, correct_drag, step, top_speed_kmh)
+            parameters, fit = fit_parameters(cars.configurations, rules, step)
+            fitted_on: str | None = str(cars.source)
         else:
-            parameters, fit = fixed, {"method": "fixed, given with --parameters"}
+            parameters, fitted_on, origin = fixed
+            fit = {"method": f"fixed, read from {origin}", "evaluated_on": str(cars.source)}
         step("simulating every configuration with the fleet parameters")
-        results = simulate_fleet(cars.configurations, parameters, correct_drag, top_speed_kmh)
+        results = simulate_fleet(cars.configurations, parameters, rules)
         summary = summary_table(results)
-        report = report_markdown(cars, results, summary, parameters, fit, correct_drag)
-        if top_speed_kmh is not None:
-            report += (
-                f"\nThe machine map is stretched along speed so that every car's machines reach "
-                f"their maximum speed at {top_speed_kmh:g} km/h (--top-speed-kmh).\n"
-            )
+        report = report_markdown(cars, results, summary, parameters, fit, rules)
         files = [
             atomic.write_csv(out_dir / "results.csv", results, float_format="%.6g"),
             atomic.write_csv(out_dir / "excluded.csv", cars.excluded),
@@ -255,12 +282,56 @@ def run(
             atomic.write_csv(out_dir / "summary.csv", summary, float_format="%.6g"),
             atomic.write_text(
                 out_dir / "parameters.json",
-                test_car.parameters_json(parameters, str(cars.source), fit),
+                parameters_json(parameters, fitted_on, fit),
             ),
         ]
         files += save(draw_simulated_vs_measured(results), out_dir / "simulated_vs_measured")
         files.append(atomic.write_text(out_dir / "report.md", report))
     return ValidationResult(results, summary, parameters, fixed is None, report, files)
+
+
+#: The targets the report checks: the share of configurations simulated, and the mean
+#: absolute error of the wall energy on each test (docs/validation.md).
+TARGET_SIMULATED_SHARE = 0.8
+TARGET_ERROR_PERCENT = 5.0
+
+
+def targets_markdown(
+    n_ok: int, n_all: int, results: pd.DataFrame, summary: pd.DataFrame
+) -> list[str]:
+    """Lines saying, for each target, the value reached and whether it is met."""
+
+    def verdict(ok: bool) -> str:
+        return "**met**" if ok else "**missed**"
+
+    share = n_ok / n_all
+    lines = [
+        "## Against the targets",
+        "",
+        f"- configurations simulated: {n_ok} of {n_all} ({100.0 * share:.0f} %), target "
+        f">= {100.0 * TARGET_SIMULATED_SHARE:.0f} %: {verdict(share >= TARGET_SIMULATED_SHARE)}",
+    ]
+    for row in summary[summary["test"].isin(list(CYCLES))].itertuples(index=False):
+        mae = row.mean_absolute_error_percent
+        ok = bool(np.isfinite(mae) and mae <= TARGET_ERROR_PERCENT)
+        lines.append(
+            f"- {row.test} mean absolute error: {mae:.2f} %, target <= "
+            f"{TARGET_ERROR_PERCENT:g} %: {verdict(ok)}"
+        )
+    by_config = results.groupby("config_id").agg(
+        feasible=("feasible", "all"), worst=("error_percent", lambda e: e.abs().max())
+    )
+    within = int((by_config["feasible"] & (by_config["worst"] <= TARGET_ERROR_PERCENT)).sum())
+    lines.append(
+        f"- configurations within {TARGET_ERROR_PERCENT:g} % on both tests: {within} of "
+        f"{len(by_config)}"
+    )
+    return lines
+
+
+def _formatted(table: pd.DataFrame) -> pd.DataFrame:
+    """A table for Markdown: numbers to 2 decimals, a missing value as "n/a"."""
+    return table.round(2).astype(object).where(table.notna(), "n/a")
 
 
 def report_markdown(
@@ -269,7 +340,7 @@ def report_markdown(
     summary: pd.DataFrame,
     parameters: FleetParameters,
     fit: dict,
-    correct_drag: bool,
+    rules: BuildRules,
 ) -> str:
     """The validation report: what was simulated, the fleet parameters, the errors, the
     figure, the largest errors, and the excluded configurations with their reasons."""
@@ -305,13 +376,14 @@ def report_markdown(
     ]
     if fit.get("at_bound"):
         lines += [f"At a bound of the fit: {', '.join(fit['at_bound'])}.", ""]
-    if not correct_drag:
-        lines += ["The machines' no-load drag is left in the coast-down curves (rule 2 off).", ""]
-    shown = summary.copy()
+    if rules.describe():
+        lines += [" ".join(rules.describe()), ""]
     lines += [
         "## Errors",
         "",
-        *markdown_table(shown.round(2)),
+        *markdown_table(_formatted(summary)),
+        "",
+        *targets_markdown(n_ok, n_all, results, summary),
         "",
         "![simulated against measured](simulated_vs_measured.png)",
         "",
@@ -321,20 +393,14 @@ def report_markdown(
     ok = results[results["feasible"]].copy()
     ok["abs"] = ok["error_percent"].abs()
     worst = ok.sort_values("abs", ascending=False).head(10)
-    lines += [
-        *markdown_table(
-            worst[
-                [
-                    "config_id",
-                    "test",
-                    "measured_wall_kwh_per_100km",
-                    "simulated_wall_kwh_per_100km",
-                    "error_percent",
-                ]
-            ].round(2)
-        ),
-        "",
+    columns = [
+        "config_id",
+        "test",
+        "measured_wall_kwh_per_100km",
+        "simulated_wall_kwh_per_100km",
+        "error_percent",
     ]
+    lines += [*(markdown_table(_formatted(worst[columns])) if len(worst) else ["None."]), ""]
     infeasible = results[~results["feasible"]]
     if len(infeasible):
         lines += ["## Designs that cannot follow a test", ""]
