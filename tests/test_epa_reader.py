@@ -3,11 +3,11 @@ on its own real rows (picked from the packaged CSV, written to a file, read back
 inputs, and the whole packaged file."""
 
 import math
-from importlib import resources
 
 import numpy as np
 import pandas as pd
 import pytest
+from epa_rows import packaged_rows, rows
 
 from evpowertrain.errors import EvptError
 from evpowertrain.fleet.epa import (
@@ -26,19 +26,7 @@ MILE_KM = 1.609344
 @pytest.fixture(scope="module")
 def epa():
     """The packaged CSV, every cell a string as written."""
-    folder = resources.files("evpowertrain") / "data" / "epa"
-    with resources.as_file(folder / PACKAGED_TEST_CARS) as path:
-        return pd.read_csv(path, dtype=str, keep_default_na=False)
-
-
-def rows(epa, model, vehicle_id=None, configuration=None):
-    pick = epa["Represented Test Veh Model"] == model
-    if vehicle_id is not None:
-        pick &= epa["Test Vehicle ID"] == vehicle_id
-    if configuration is not None:
-        pick &= epa["Test Veh Configuration #"] == str(configuration)
-    assert pick.any(), (model, vehicle_id, configuration)
-    return epa[pick].copy()
+    return packaged_rows()
 
 
 def read(tmp_path, *frames):

@@ -10,12 +10,13 @@ from importlib import resources
 import numpy as np
 import pandas as pd
 import pytest
+from epa_rows import packaged_rows, rows
 
 from evpowertrain.cli import run
 from evpowertrain.errors import EvptError
 from evpowertrain.fleet import parameters as fleet_parameters
 from evpowertrain.fleet import test_car
-from evpowertrain.fleet.epa import CITY, HIGHWAY, PACKAGED_TEST_CARS, read_test_car_list
+from evpowertrain.fleet.epa import CITY, HIGHWAY, read_test_car_list
 from evpowertrain.fleet.parameters import FleetParameters
 from evpowertrain.model import sizing
 from evpowertrain.studies import validation
@@ -36,25 +37,13 @@ PARAMETERS = FleetParameters(
 @pytest.fixture(scope="module")
 def epa():
     """The packaged CSV, every cell a string as written."""
-    folder = resources.files("evpowertrain") / "data" / "epa"
-    with resources.as_file(folder / PACKAGED_TEST_CARS) as path:
-        return pd.read_csv(path, dtype=str, keep_default_na=False)
+    return packaged_rows()
 
 
 @pytest.fixture(scope="module")
 def configurations():
     """The packaged file's configurations, by config_id (reading it takes 0.1 s)."""
     return read_test_car_list().configurations.set_index("config_id", drop=False)
-
-
-def rows(epa, model, vehicle_id=None, configuration=None):
-    pick = epa["Represented Test Veh Model"] == model
-    if vehicle_id is not None:
-        pick &= epa["Test Vehicle ID"] == vehicle_id
-    if configuration is not None:
-        pick &= epa["Test Veh Configuration #"] == str(configuration)
-    assert pick.any(), (model, vehicle_id, configuration)
-    return epa[pick].copy()
 
 
 def write(path, *frames):
