@@ -193,7 +193,7 @@ def validation_command(
     table = Table("test", "configurations", "MAE %", "bias %", "worst %", "worst case")
     for row in result.summary.itertuples(index=False):
         table.add_row(
-            row.test,
+            str(row.test),
             str(row.configurations),
             f"{row.mean_absolute_error_percent:.2f}",
             f"{row.bias_percent:+.2f}",

@@ -102,6 +102,8 @@ def corrected_road_load(vehicle: Vehicle) -> tuple[dict[str, float], float]:
     whole drag would leave less than `MIN_ROAD_LOAD_SHARE` of the curve at some fitted speed,
     or a curve negative below 250 km/h: then the largest share that does not)."""
     cd = vehicle.body.coast_down
+    if cd is None:
+        raise EvptError(f"{vehicle.name}: rule 2 needs a vehicle whose road load is a coast-down")
     speed = np.linspace(*DRAG_FIT_KMH, 61) / 3.6
     target = cd.a_n + cd.b_n_per_mps * speed + cd.c_n_per_mps2 * speed**2
     drag = machine_drag_n(vehicle, speed)

@@ -302,7 +302,7 @@ def map_dict(
     loss = system_loss_w(model, speed_rpm[:, None] / RPM_PER_RAD_S, torque_nm[None, :])
     envelope = np.round(np.asarray(max_torque_nm, dtype=float), 2)
     parts = loss_components_w(model, speed_rpm / RPM_PER_RAD_S, np.zeros_like(speed_rpm))
-    drag = sum(parts[name] for name in SHAFT_COMPONENTS)
+    drag = np.sum([parts[name] for name in SHAFT_COMPONENTS], axis=0)
     return {
         "format": MAP_FORMAT,
         "name": name,

@@ -128,10 +128,12 @@ class Body(_Model):
         if self.coast_down is not None:
             cd = self.coast_down
             return ones * cd.a_n, ones * cd.b_n_per_mps, ones * cd.c_n_per_mps2
+        crr, c_d, area = self.rolling_resistance, self.drag_coefficient, self.frontal_area_m2
+        assert crr is not None and c_d is not None and area is not None  # _one_road_load
         a, b, c = road_load_coefficients(
             mass_kg,
-            self.rolling_resistance,
-            self.drag_coefficient * self.frontal_area_m2,
+            crr,
+            c_d * area,
             self.air_density_kg_m3,
             self.gravity_m_s2,
         )

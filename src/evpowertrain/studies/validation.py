@@ -180,7 +180,8 @@ def summary_table(results: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for test in CYCLES:
         part = ok[ok["test"] == test]
-        worst = part.loc[part["error_percent"].abs().idxmax()] if len(part) else None
+        at = int(part["error_percent"].abs().to_numpy().argmax()) if len(part) else -1
+        worst = part.iloc[at] if len(part) else None
         rows.append(_summary_row(test, part["error_percent"], worst))
     city = ok[ok["test"] == CITY].set_index("config_id")
     highway = ok[ok["test"] == HIGHWAY].set_index("config_id")
@@ -312,7 +313,7 @@ def targets_markdown(
         f">= {100.0 * TARGET_SIMULATED_SHARE:.0f} %: {verdict(share >= TARGET_SIMULATED_SHARE)}",
     ]
     for row in summary[summary["test"].isin(list(CYCLES))].itertuples(index=False):
-        mae = row.mean_absolute_error_percent
+        mae = float(row.mean_absolute_error_percent)  # type: ignore[arg-type]
         ok = bool(np.isfinite(mae) and mae <= TARGET_ERROR_PERCENT)
         lines.append(
             f"- {row.test} mean absolute error: {mae:.2f} %, target <= "
