@@ -327,6 +327,27 @@ def test_summary_table_by_hand():
     assert ratio["worst_config_id"] == "b"
 
 
+def test_by_make_table_by_hand():
+    # Make X: city errors +2 and -4 (mean -1, absolute 3), highway +1; make Y: city +6; an
+    # infeasible row of Y is left out.
+    results = pd.DataFrame(
+        {
+            "make": ["X", "X", "X", "Y", "Y"],
+            "test": [CITY, CITY, HIGHWAY, CITY, HIGHWAY],
+            "error_percent": [2.0, -4.0, 1.0, 6.0, math.nan],
+            "feasible": [True, True, True, True, False],
+        }
+    )
+    table = validation.by_make_table(results)
+    assert table[["make", "test", "configurations"]].values.tolist() == [
+        ["X", CITY, 2],
+        ["Y", CITY, 1],
+        ["X", HIGHWAY, 1],
+    ]
+    assert table["mean_error_percent"].tolist() == [-1.0, 6.0, 1.0]
+    assert table["mean_absolute_error_percent"].tolist() == [3.0, 6.0, 1.0]
+
+
 def test_summary_ratio_needs_both_tests():
     # a is feasible on the city test only: counted there, not in the ratio.
     summary = validation.summary_table(_results({"a": (3.0, math.nan), "b": (-1.0, 1.0)}))
@@ -386,6 +407,7 @@ def test_validation_command_end_to_end(epa, tmp_path, capsys):
         "excluded.csv",
         "notes.csv",
         "summary.csv",
+        "by_make.csv",
         "parameters.json",
         "simulated_vs_measured.png",
         "simulated_vs_measured.svg",

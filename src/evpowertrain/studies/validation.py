@@ -3,7 +3,7 @@ list simulated over the city (UDDS) and highway (HWFET) tests, its wall energy s
 the measured one; at most three fleet-wide parameters fitted (`fleet/test_car.py`).
 
 `run(...)` writes, to its folder: `results.csv` (one row per configuration and test),
-`excluded.csv`, `notes.csv`, `summary.csv`, `parameters.json`, the figure
+`excluded.csv`, `notes.csv`, `summary.csv`, `by_make.csv`, `parameters.json`, the figure
 `simulated_vs_measured` (PNG, SVG) and `report.md` (docs/validation.md explains each).
 """
 
@@ -203,6 +203,22 @@ def summary_table(results: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def by_make_table(results: pd.DataFrame) -> pd.DataFrame:
+    """Per make and test, of the configurations that follow the test: how many, the mean
+    error (%, the make's bias) and the mean absolute error (%)."""
+    ok = results[results["feasible"]]
+    table = (
+        ok.groupby(["make", "test"])["error_percent"]
+        .agg(
+            configurations="size",
+            mean_error_percent="mean",
+            mean_absolute_error_percent=lambda e: e.abs().mean(),
+        )
+        .reset_index()
+    )
+    return table.sort_values(["test", "make"], kind="stable", ignore_index=True)
+
+
 def _summary_row(test: str, errors: pd.Series, worst: pd.Series | None) -> dict:
     return {
         "test": test,
@@ -275,12 +291,14 @@ def run(
         step("simulating every configuration with the fleet parameters")
         results = simulate_fleet(cars.configurations, parameters, rules)
         summary = summary_table(results)
-        report = report_markdown(cars, results, summary, parameters, fit, rules)
+        makes = by_make_table(results)
+        report = report_markdown(cars, results, summary, parameters, fit, rules, makes)
         files = [
             atomic.write_csv(out_dir / "results.csv", results, float_format="%.6g"),
             atomic.write_csv(out_dir / "excluded.csv", cars.excluded),
             atomic.write_csv(out_dir / "notes.csv", cars.notes),
             atomic.write_csv(out_dir / "summary.csv", summary, float_format="%.6g"),
+            atomic.write_csv(out_dir / "by_make.csv", makes, float_format="%.6g"),
             atomic.write_text(
                 out_dir / "parameters.json",
                 parameters_json(parameters, fitted_on, fit),
@@ -342,6 +360,7 @@ def report_markdown(
     parameters: FleetParameters,
     fit: dict,
     rules: BuildRules,
+    makes: pd.DataFrame,
 ) -> str:
     """The validation report: what was simulated, the fleet parameters, the errors, the
     figure, the largest errors, and the excluded configurations with their reasons."""
@@ -387,6 +406,14 @@ def report_markdown(
         *targets_markdown(n_ok, n_all, results, summary),
         "",
         "![simulated against measured](simulated_vs_measured.png)",
+        "",
+        "## By make",
+        "",
+        "A make's mean error is its bias. The three fleet parameters cannot remove a bias that "
+        "belongs to one make (its machines, drive and auxiliary loads): every car shares one "
+        "model of those.",
+        "",
+        *markdown_table(_formatted(makes)),
         "",
         "## Largest errors",
         "",
