@@ -161,7 +161,7 @@ class TestCarVehicle(NamedTuple):
 def vehicle_from_test_car(
     car: pd.Series,
     parameters: FleetParameters,
-    rules: BuildRules = BuildRules(),
+    rules: BuildRules = DEFAULT_RULES,
     base: Vehicle | None = None,
 ) -> Vehicle:
     """`build_vehicle(...).vehicle`."""
@@ -171,7 +171,7 @@ def vehicle_from_test_car(
 def build_vehicle(
     car: pd.Series,
     parameters: FleetParameters,
-    rules: BuildRules = BuildRules(),
+    rules: BuildRules = DEFAULT_RULES,
     base: Vehicle | None = None,
 ) -> TestCarVehicle:
     """The vehicle of one configuration (a row of `TestCarList.configurations`), by the rules
