@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, replace
+from functools import cache
 from importlib import resources
 from pathlib import Path
 
@@ -236,13 +237,26 @@ def load_motor_map(name_or_path: str | Path) -> MotorMap:
     """
     text = str(name_or_path)
     if text in PACKAGED_MAPS:
-        ref = resources.files("evpowertrain") / "data" / "maps" / PACKAGED_MAPS[text]
-        with resources.as_file(ref) as packaged:
-            return _read_map(Path(packaged))
+        return _packaged_map(text)
     path = Path(text)
     if path.suffix.lower() != ".json" and not path.exists():
         raise unknown_name("motor map", text, PACKAGED_MAPS)
     return _read_map(path)
+
+
+@cache
+def _packaged_map(name: str) -> MotorMap:
+    """A packaged map, read and validated once per process: the files ship with the package
+    and do not change, and a vehicle built per car of a fleet would otherwise read its map
+    anew each time. Its arrays are read-only, so that no caller can change it for the next."""
+    ref = resources.files("evpowertrain") / "data" / "maps" / PACKAGED_MAPS[name]
+    with resources.as_file(ref) as packaged:
+        motor_map = _read_map(Path(packaged))
+    for array in (motor_map.loss, motor_map.envelope_motoring, motor_map.envelope_generating):
+        array.setflags(write=False)
+    if motor_map.no_load_drag is not None:
+        motor_map.no_load_drag.setflags(write=False)
+    return motor_map
 
 
 def map_file_text(doc: dict) -> str:

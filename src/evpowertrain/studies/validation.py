@@ -34,6 +34,7 @@ from evpowertrain.fleet.parameters import BOUNDS, START, FleetParameters, parame
 from evpowertrain.fleet.test_car import DEFAULT_RULES, BuildRules
 from evpowertrain.model import sizing
 from evpowertrain.model.cycles import load_cycle
+from evpowertrain.model.vehicle import load_vehicle
 from evpowertrain.reporting.front_figures import save
 from evpowertrain.reporting.markdown import markdown_table
 
@@ -76,10 +77,11 @@ def simulate_fleet(
     vehicle could be built from the row), the gear rule used and the share of the machines'
     drag taken off the coast-down curve (`fleet/test_car.py`)."""
     cycles = {test: load_cycle(name) for test, name in CYCLES.items()}
+    base = load_vehicle()  # the cells, gearbox and settings every car shares: read once
     rows = []
     for _, car in cars.iterrows():
         try:
-            vehicle, gear_rule, drag_share = test_car.build_vehicle(car, parameters, rules)
+            vehicle, gear_rule, drag_share = test_car.build_vehicle(car, parameters, rules, base)
         except EvptError as exc:  # a row the reader took but no vehicle can be built from
             for test in CYCLES:
                 rows.append(_row(car, test, math.nan, math.nan, False, f"no vehicle: {exc}"))
