@@ -1,4 +1,10 @@
-"""Designs over a drive cycle: `run_cycle` for a batch, `trace_cycle` for one design's steps."""
+"""Designs over a drive cycle: `run_cycle` for a batch, `trace_cycle` for one design's steps.
+
+Two kernels compute the same results: "block" (block_kernel.py, the default: blocks of designs
+side by side, in the CPU's vector units) and "reference" (cycle_kernel.py: one design at a
+time, step by step, the form the equations are written in). The tests hold them to each other;
+a trace comes from the reference kernel.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from evpowertrain.engine.columns import RESULT_COLUMNS
+from evpowertrain.engine.block_kernel import simulate_blocks
 from evpowertrain.engine.cycle_kernel import simulate_batch
 from evpowertrain.engine.inputs import EngineInputs
 from evpowertrain.engine.records import CycleOutputs, cycle_outputs, cycle_steps, pack
+from evpowertrain.errors import invalid
 from evpowertrain.model.cycles import Cycle
+
+KERNELS = ("block", "reference")
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,9 +41,18 @@ class CycleRun:
         return self.values[:, RESULT_COLUMNS.index(name)]
 
 
-def run_cycle(inputs: EngineInputs, cycle: Cycle) -> CycleRun:
-    """Simulate every design of `inputs` over `cycle`."""
-    return CycleRun.of(cycle, _simulate(inputs, cycle, cycle_outputs(len(inputs))))
+def run_cycle(inputs: EngineInputs, cycle: Cycle, kernel: str = "block") -> CycleRun:
+    """Simulate every design of `inputs` over `cycle` with `kernel` (one of `KERNELS`)."""
+    out = cycle_outputs(len(inputs))
+    if kernel == "block":
+        records = pack(inputs)
+        simulate_blocks(
+            records.designs, records.maps, records.battery, records.split, cycle_steps(cycle), out
+        )
+        return CycleRun.of(cycle, out)
+    if kernel != "reference":
+        raise invalid("kernel", repr(kernel), " or ".join(repr(k) for k in KERNELS))
+    return CycleRun.of(cycle, _simulate(inputs, cycle, out))
 
 
 def trace_cycle(inputs: EngineInputs, design: int, cycle: Cycle) -> tuple[np.ndarray, CycleRun]:
