@@ -51,7 +51,7 @@ def run_cycle(inputs: EngineInputs, cycle: Cycle, kernel: str = "block") -> Cycl
         )
         return CycleRun.of(cycle, out)
     if kernel != "reference":
-        raise invalid("kernel", repr(kernel), " or ".join(repr(k) for k in KERNELS))
+        raise invalid("kernel", kernel, " or ".join(repr(k) for k in KERNELS))
     return CycleRun.of(cycle, _simulate(inputs, cycle, out))
 
 
