@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from evpowertrain.engine.columns import RESULT_COLUMNS
 from evpowertrain.engine.block_kernel import simulate_blocks
+from evpowertrain.engine.columns import RESULT_COLUMNS
 from evpowertrain.engine.cycle_kernel import simulate_batch
 from evpowertrain.engine.inputs import EngineInputs
 from evpowertrain.engine.records import CycleOutputs, cycle_outputs, cycle_steps, pack
