@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
 
 from evpowertrain.engine.columns import (
     ADHESION,
@@ -49,16 +49,25 @@ from evpowertrain.engine.columns import (
     E_POTENTIAL,
     E_ROLLING,
     E_TERMINAL,
+    FAIL_LIMIT,
+    FAIL_VALUE,
     OK,
     OVERCHARGED,
     SOC_END,
     SPEED,
     TORQUE,
+    VIOLATION,
 )
-from evpowertrain.engine.cycle_kernel import _fail
-from evpowertrain.engine.lanes import LANES, axle_lanes, int_axle_lanes, int_lanes, lanes
+from evpowertrain.engine.lanes import LANES, axle_lanes, int_lanes, lanes, stack_array
 from evpowertrain.model.motor_map import loss_in_cell_w
 from evpowertrain.model.torque_split import GOLDEN
+
+# Where a step can fail, in the order the reference kernel records failures: a lane array of
+# codes, values and limits for each (place_lanes), front axle before rear.
+_SPEED, _SPLIT, _AXLE, _BATTERY, _CHARGE = 0, 2, 3, 5, 6
+_PLACES = 7
+place_lanes = stack_array(types.float64, _PLACES * LANES, "place_lanes")
+int_place_lanes = stack_array(types.int64, _PLACES * LANES, "int_place_lanes")
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -72,10 +81,11 @@ def simulate_blocks(designs, maps, battery, split, steps, out):
 
 @njit(cache=True)
 def _cell(x, top):
-    """Cell index and fraction of grid coordinate x clamped to [0, top] (top >= 1 an integer
-    as a float): the reference's min(max(x, 0), top), min(int(x), top - 1), x - index."""
+    """Cell and fraction of grid coordinate x clamped to [0, top] (top >= 1 a whole number):
+    the reference's min(max(x, 0), top), min(int(x), top - 1) and x - cell, the cell a whole
+    float (an index is made of it once, where it is used)."""
     x = min(max(x, 0.0), top)
-    i = min(np.uint64(x), np.uint64(top - 1.0))
+    i = min(np.floor(x), top - 1.0)
     return i, x - i
 
 
@@ -83,22 +93,6 @@ def _cell(x, top):
 def _bilinear(fx, fy, v00, v01, v10, v11):
     """The bilinear interpolation of `loss_at_grid` from its four grid values."""
     return (1.0 - fx) * ((1.0 - fy) * v00 + fy * v01) + fx * ((1.0 - fy) * v10 + fy * v11)
-
-
-@njit(cache=True)
-def _machine_torque(per_machine_wheel_nm, ratio, efficiency):
-    """Eq. (5) as gearbox.machine_torque_nm, written as one select."""
-    up = per_machine_wheel_nm / (ratio * efficiency)
-    down = per_machine_wheel_nm * efficiency / ratio
-    return up if per_machine_wheel_nm >= 0.0 else down
-
-
-@njit(cache=True)
-def _wheel_torque(machine_nm, ratio, efficiency):
-    """Inverse of eq. (5) as gearbox.wheel_torque_from_machine_nm, written as one select."""
-    up = machine_nm * ratio * efficiency
-    down = machine_nm * ratio / efficiency
-    return up if machine_nm >= 0.0 else down
 
 
 @njit(cache=True, error_model="numpy")
@@ -122,19 +116,19 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
             maps.envelope_generating.reshape(n_maps * n_env),
         )
     )
+    generating = float(n_maps * n_env)
     top_u, top_e, top_y = n_speed - 1.0, n_env - 1.0, n_torque - 1.0
     half = 0.5 * (n_torque - 1)
+    nt = float(n_torque)
+    # (numba makes a float of a signed and an unsigned integer: these are unsigned)
+    one, nt_u = np.uint64(1), np.uint64(n_torque)
     zero_col, zero_fy = _cell(half, top_y)
-    # Indices are unsigned, and so is every number added to one (numba makes a float of a
-    # signed and an unsigned integer).
-    one, zero, nt = np.uint64(1), np.uint64(0), np.uint64(n_torque)
-    generating = np.uint64(n_maps * n_env)
     idle = np.empty(n_maps * n_speed)
     for q in range(n_maps * n_speed):
-        at = np.uint64(q * n_torque) + zero_col
+        at = np.uint64(q * n_torque + zero_col)
         idle[q] = (1.0 - zero_fy) * loss[at] + zero_fy * loss[at + one]
     ocv_table = battery.ocv_table
-    n_ocv = ocv_table.size - 1
+    top_soc = ocv_table.size - 1.0
 
     # Per design (lane): body, battery, and reciprocals (a multiply for a divide).
     mass, radius, per_radius, a_n, b_n, c_n = lanes(), lanes(), lanes(), lanes(), lanes(), lanes()
@@ -147,21 +141,13 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
     machines, per_machine, gear, eff, peak, w_max = (
         axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes(),
     )  # fmt: skip
-    up_factor, down_factor, wheel_up, wheel_down = (
-        axle_lanes(),
-        axle_lanes(),
-        axle_lanes(),
-        axle_lanes(),
-    )
-    to_row, to_envelope, to_column, loss_scale = (
-        axle_lanes(),
-        axle_lanes(),
-        axle_lanes(),
-        axle_lanes(),
-    )
+    up_factor, down_factor = axle_lanes(), axle_lanes()
+    wheel_up, wheel_down = axle_lanes(), axle_lanes()
+    split_divisor, to_column, loss_scale = axle_lanes(), axle_lanes(), axle_lanes()
     loss_at, env_at, idle_at = axle_lanes(), axle_lanes(), axle_lanes()
     any_axle = np.zeros(2, dtype=np.bool_)
-    any_both = any_adhesion = any_overspeed = any_fade = False
+    any_both = any_adhesion = any_fade = False
+    overspeed_from = np.inf  # the lowest cycle speed (m/s) at which a machine may overspeed
     for j in range(LANES):
         d = first + min(j, count - 1)
         mass[j] = designs.mass_kg[d]
@@ -197,8 +183,7 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
             down_factor[at] = eta / ratio  # eq. (5), regenerating
             wheel_up[at] = ratio * eta
             wheel_down[at] = ratio / eta
-            to_row[at] = top_u / top
-            to_envelope[at] = top_e / top
+            split_divisor[at] = count_a * ratio * eta  # as torque_split's, to the bit
             to_column[at] = half / tp
             loss_scale[at] = count_a * tp * top
             loss_at[at] = kind * n_speed * n_torque
@@ -207,49 +192,54 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
             if count_a > 0:
                 any_axle[a] = True
                 standstill[j] += count_a * loss_in_cell_w(loss_grids[kind], 0, 0.0, 0.0, tp, top)
-                over = over or w_top * ratio > top * (1.0 + 1e-12)
+                axle_over = w_top * ratio > top * (1.0 + 1e-12)
+                if axle_over and j < count:
+                    overspeed_from = min(overspeed_from, top / ratio * radius[j] * (1.0 - 1e-9))
+                over = over or axle_over
         may_overspeed[j] = 1.0 if over else 0.0
         both[j] = 1.0 if machines[j] > 0 and machines[LANES + j] > 0 else 0.0
         if j < count:
             any_both = any_both or both[j] > 0.0
             any_adhesion = any_adhesion or adhesion[j] > 0.0
-            any_overspeed = any_overspeed or over
             any_fade = any_fade or regen_full[j] > 0.0
 
-    # State: state of charge and the energy accumulators (J).
-    soc = lanes()
+    # State: state of charge, the energy accumulators (J), the first failure and the largest
+    # violation.
+    soc, status, violation = lanes(), int_lanes(), lanes()
+    # The OCV table's segment each design is in, and its ends (V): SOC moves through a segment
+    # in hundreds of steps, so its look-up is made again only when it leaves it.
+    ocv_cell, ocv_low, ocv_high = lanes(), lanes(), lanes()
     e_kinetic, e_potential, e_rolling, e_aero = lanes(), lanes(), lanes(), lanes()
     e_gear, e_machine, e_friction = lanes(), lanes(), lanes()
     e_cells, e_terminal, e_battery, e_aux = lanes(), lanes(), lanes(), lanes()
     for j in range(LANES):
         soc[j] = battery.initial_soc[first + min(j, count - 1)]
+        ocv_cell[j] = -1.0  # (none yet)
+        status[j] = OK
+        violation[j] = 0.0
         e_kinetic[j] = e_potential[j] = e_rolling[j] = e_aero[j] = 0.0
         e_gear[j] = e_machine[j] = e_friction[j] = 0.0
         e_cells[j] = e_terminal[j] = e_battery[j] = e_aux[j] = 0.0
     # A step's quantities.
     w_wheel, t_wheel, electric, share, fade = lanes(), lanes(), lanes(), lanes(), lanes()
     grip, grip_up, grip_down, axle_torque = axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes()
-    torque, machine_loss, cell_fx, idle_row = axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes()
-    need_split = lanes()
+    speed, envelope_nm, row_base, frac = axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes()
+    torque, machine_loss, idle_row, drawn_w = axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes()
     for j in range(2 * LANES):
         grip[j] = grip_up[j] = grip_down[j] = 0.0
     for j in range(LANES):
         fade[j] = 1.0
-    # Failures of a step, where they can happen: code (OK: none), value and limit.
-    speed_code, speed_value = int_axle_lanes(), axle_lanes()
-    split_code, split_value, split_limit = int_lanes(), lanes(), lanes()
-    axle_code, axle_value, axle_limit = int_axle_lanes(), axle_lanes(), axle_lanes()
-    battery_code, battery_value, battery_limit = int_lanes(), lanes(), lanes()
-    charge_code, charge_value, charge_limit = int_lanes(), lanes(), lanes()
-    for j in range(2 * LANES):
-        speed_code[j] = axle_code[j] = OK
-    for j in range(LANES):
-        split_code[j] = battery_code[j] = charge_code[j] = OK
+    # The failures of a step: code (OK: none), value and limit, by place; and how many.
+    code, value, limit = int_place_lanes(), place_lanes(), place_lanes()
+    hits = np.zeros(_PLACES, dtype=np.int64)
+    for j in range(_PLACES * LANES):
+        code[j] = OK
     # The torque split's search, eq. (20).
     split_steps, split_refine = split.split_steps, split.split_refine
     tries = split_steps + (split_refine + 1 if split_refine >= 1 else 0)
-    row, frac, cap, lim = axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes()
-    slope, shaft_per_share = axle_lanes(), axle_lanes()
+    need_split, cap, lim, slope, shaft_per_share = (
+        lanes(), axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes(),
+    )  # fmt: skip
     split_ok, split_flat, split_lo, split_hi = lanes(), lanes(), lanes(), lanes()
     best_share, best_power = lanes(), lanes()
     sa, sc, x1, x2, p1, p2, left = lanes(), lanes(), lanes(), lanes(), lanes(), lanes(), lanes()
@@ -259,7 +249,8 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
         step = dt[k]
         v = v_mean[k]
         acc = accel[k]
-        failed = False
+        for p in range(_PLACES):
+            hits[p] = 0
         if v <= 0.0 and acc == 0.0:  # at a standstill: the machines' loss at rest
             for j in range(LANES):
                 electric[j] = standstill[j]
@@ -281,24 +272,26 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                 e_potential[j] += climb * v * step
                 e_rolling[j] += rolling * v * step
                 e_aero[j] += aero * v * step
-                w_wheel[j] = v / radius[j]  # (the split search takes it to the bit)
                 t_wheel[j] = force * radius[j]
-            if any_overspeed:  # eq. (4) at the step's top speed
-                vp = v_peak[k]
-                hits = 0
+            for j in range(LANES):  # (the torque split needs the reference's, to the bit)
+                w_wheel[j] = v / radius[j]
+            vp = v_peak[k]
+            if vp >= overspeed_from:  # eq. (4) at the step's top speed
                 for a in range(2):
+                    found = 0
                     for j in range(LANES):
                         at = a * LANES + j
-                        speed = vp * per_radius[j] * gear[at]
+                        w_machine = vp * per_radius[j] * gear[at]
                         over = (
                             may_overspeed[j] > 0.0
                             and machines[at] > 0.0
-                            and speed > w_max[at] * (1.0 + 1e-12)
+                            and w_machine > w_max[at] * (1.0 + 1e-12)
                         )
-                        speed_code[at] = SPEED if over else OK
-                        speed_value[at] = speed
-                        hits += over
-                failed = failed or hits > 0
+                        code[at] = SPEED if over else OK
+                        value[at] = w_machine
+                        limit[at] = w_max[at]
+                        found += over
+                    hits[_SPEED + a] = found
             if any_adhesion:  # each axle's grip (wheel torque, N m), model/adhesion.py
                 along = acc + g * st
                 for j in range(LANES):
@@ -316,6 +309,26 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
             if any_fade:  # regeneration fades out towards standstill
                 for j in range(LANES):
                     fade[j] = v / regen_full[j] if v < regen_full[j] else 1.0
+            # Each machine's speed, its cell in the loss grid, and its envelope (motoring in
+            # traction, generating in braking), eq. (4) and (7).
+            for a in range(2):
+                if not any_axle[a]:
+                    continue  # (an axle with no machine carries no torque: share 0 or 1)
+                for j in range(LANES):
+                    at = a * LANES + j
+                    w_machine = w_wheel[j] * gear[at]
+                    top = w_max[at]
+                    u = w_machine / top  # (the reference's min(w, top) / top, max(w, 0) / top)
+                    i, fx = _cell(min(u, 1.0) * top_u, top_u)
+                    ei, ef = _cell(u * top_e, top_e)
+                    e0 = env_at[at] + ei + (0.0 if t_wheel[j] >= 0.0 else generating)
+                    e0_u = np.uint64(e0)
+                    env = ((1.0 - ef) * envelope[e0_u] + ef * envelope[e0_u + one]) * peak[at]
+                    speed[at] = w_machine
+                    envelope_nm[at] = 0.0 if w_machine > top else env
+                    row_base[at] = loss_at[at] + i * nt
+                    idle_row[at] = idle_at[at] + i
+                    frac[at] = fx
             # Wheel torque of each axle: eq. (20) where both axles drive, (21) in braking.
             splits = 0
             for j in range(LANES):
@@ -327,25 +340,15 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                 share[j] = brake[j] if both[j] > 0.0 and t < 0.0 else s
             if splits > 0:  # eq. (20), as torque_split.best_front_share, lane by lane, with
                 # the reference's arithmetic: its argmin must not flip on a rounding
-                for a in range(2):
-                    for j in range(LANES):
-                        at = a * LANES + j
-                        t = t_wheel[j]
-                        speed = w_wheel[j] * gear[at]
-                        top = w_max[at]
-                        ei, ef = _cell(max(speed, 0.0) / top * top_e, top_e)
-                        e0 = np.uint64(env_at[at]) + ei
-                        env = ((1.0 - ef) * envelope[e0] + ef * envelope[e0 + one]) * peak[at]
-                        env = 0.0 if speed > top else env
-                        cap[at] = machines[at] * env * gear[at] * eff[at]  # axle_capacity_nm
-                        grip_cap = min(cap[at], grip[at])
-                        lim[at] = grip_cap if adhesion[j] > 0.0 else cap[at]
-                        i, fx = _cell(min(speed, top) / top * top_u, top_u)
-                        row[at] = i
-                        frac[at] = fx
-                        slope[at] = t / (machines[at] * gear[at] * eff[at]) / peak[at] * half
-                        shaft_per_share[at] = t * w_wheel[j] / eff[at]
-                hits = 0
+                for at in range(2 * LANES):
+                    j = at % LANES
+                    t = t_wheel[j]
+                    cap[at] = machines[at] * envelope_nm[at] * gear[at] * eff[at]
+                    grip_cap = min(cap[at], grip[at])
+                    lim[at] = grip_cap if adhesion[j] > 0.0 else cap[at]
+                    slope[at] = t / split_divisor[at] / peak[at] * half
+                    shaft_per_share[at] = t * w_wheel[j] / eff[at]
+                found = 0
                 for j in range(LANES):
                     t = t_wheel[j]
                     lo = max(0.0, 1.0 - lim[LANES + j] / t)
@@ -360,12 +363,13 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                     over = need_split[j] > 0.0 and not ok
                     both_lim = lim[j] + lim[LANES + j]
                     both_cap = cap[j] + cap[LANES + j]
-                    tyres = both_lim < both_cap
-                    split_code[j] = (ADHESION if tyres else AXLES_TORQUE) if over else OK
-                    split_value[j] = t_wheel[j]
-                    split_limit[j] = both_lim if tyres else both_cap
-                    hits += over
-                failed = failed or hits > 0
+                    tyres = both_lim < both_cap  # a force (N), else a wheel torque (N m)
+                    at = _SPLIT * LANES + j
+                    code[at] = (ADHESION if tyres else AXLES_TORQUE) if over else OK
+                    value[at] = t * per_radius[j] if tyres else t
+                    limit[at] = both_lim * per_radius[j] if tyres else both_cap
+                    found += over
+                hits[_SPLIT] = found
                 # Evenly spaced shares, then golden-section steps around the best of them; a
                 # lane with no room to search (hi - lo <= 1e-12) tries lo only.
                 for q in range(tries):
@@ -390,13 +394,12 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                         for j in range(LANES):
                             go_left = p1[j] < p2[j]
                             left[j] = 1.0 if go_left else 0.0
-                            a_, c_ = sa[j], sc[j]
-                            c_ = x2[j] if go_left else c_
-                            a_ = a_ if go_left else x1[j]
+                            a_ = sa[j] if go_left else x1[j]
+                            c_ = x2[j] if go_left else sc[j]
                             new_x1 = c_ - GOLDEN * (c_ - a_) if go_left else x2[j]
                             new_x2 = x1[j] if go_left else a_ + GOLDEN * (c_ - a_)
-                            p2[j] = p1[j] if go_left else p2[j]
-                            p1[j] = p1[j] if go_left else p2[j]
+                            kept = p1[j] if go_left else p2[j]
+                            p1[j], p2[j] = kept, kept  # the one tried next is overwritten
                             sa[j], sc[j], x1[j], x2[j] = a_, c_, new_x1, new_x2
                             xq = new_x1 if go_left else new_x2
                             x[j] = split_lo[j] if split_flat[j] > 0.0 else xq
@@ -406,10 +409,10 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                             at = a * LANES + j
                             part = x[j] if a == 0 else 1.0 - x[j]
                             ci, cf = _cell(half + slope[at] * part, top_y)
-                            base = np.uint64(loss_at[at]) + np.uint64(row[at]) * nt + ci
+                            base = np.uint64(row_base[at] + ci)
                             grid = _bilinear(
                                 frac[at], cf, loss[base], loss[base + one],
-                                loss[base + nt], loss[base + nt + one],
+                                loss[base + nt_u], loss[base + nt_u + one],
                             )  # fmt: skip
                             total += shaft_per_share[at] * part + grid * loss_scale[at]
                         power[j] = total
@@ -441,65 +444,61 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
             for j in range(LANES):
                 axle_torque[j] = share[j] * t_wheel[j]
                 axle_torque[LANES + j] = (1.0 - share[j]) * t_wheel[j]
-            # Each driven axle's machines, eq. (4)-(7), (21): the torque and its loss ...
+            # Each driven axle's machines, eq. (5)-(7), (21): the torque and its loss ...
             coasts = 0
-            hits = 0
             for a in range(2):
                 if not any_axle[a]:
-                    continue  # (an axle with no machine carries no torque: share 0 or 1)
+                    continue
+                found = 0
                 for j in range(LANES):
                     at = a * LANES + j
                     tw = axle_torque[at]
-                    speed = w_wheel[j] * gear[at]
-                    top = w_max[at]
-                    i, fx = _cell(min(speed, top) * to_row[at], top_u)
                     per = tw * per_machine[at]
                     traction = tw >= 0.0
                     needed = per * (up_factor[at] if per >= 0.0 else down_factor[at])
-                    # The envelope: motoring in traction, generating in braking.
-                    ei, ef = _cell(max(speed, 0.0) * to_envelope[at], top_e)
-                    e0 = np.uint64(env_at[at]) + ei + (zero if traction else generating)
-                    env = ((1.0 - ef) * envelope[e0] + ef * envelope[e0 + one]) * peak[at]
-                    env = 0.0 if speed > top else env
+                    env = envelope_nm[at]
                     grip_a = grip[at]
                     adh = adhesion[j] > 0.0
-                    # Traction: the tyres, then the machines' envelope.
+                    # Traction: the tyres, then the machines' envelope (>= 0: a wheel torque of
+                    # -0 is traction, though its envelope was the generating one).
                     slip = adh and tw > grip_a * (1.0 + 1e-9)
                     tyres = slip and grip_up[at] <= env
-                    over = not tyres and needed > env * (1.0 + 1e-9)
+                    over = not tyres and needed > max(env, 0.0) * (1.0 + 1e-9)
                     drive = grip_up[at] if tyres else (env if over else needed)
                     # Braking: the tyres, the fade towards standstill, the envelope.
                     regen = grip_down[at] if adh and tw < -grip_a else needed
                     regen = max(regen * fade[j], env)
                     t_m = drive if traction else regen
                     ci, cf = _cell(t_m * to_column[at] + half, top_y)
-                    base = np.uint64(loss_at[at]) + i * nt + ci
+                    base = np.uint64(row_base[at] + ci)
                     grid = _bilinear(
-                        fx, cf, loss[base], loss[base + one],
-                        loss[base + nt], loss[base + nt + one],
+                        frac[at], cf, loss[base], loss[base + one],
+                        loss[base + nt_u], loss[base + nt_u + one],
                     )  # fmt: skip
                     torque[at] = t_m
                     machine_loss[at] = grid * loss_scale[at]
-                    cell_fx[at] = fx
-                    idle_row[at] = idle_at[at] + i
-                    drawn = machines[at] * t_m * speed + machine_loss[at]
+                    drawn = machines[at] * t_m * speed[at] + machine_loss[at]
+                    drawn_w[at] = drawn
                     coasts += not traction and drawn > 0.0
                     fail = TORQUE if over else OK
                     fail = ADHESION if tyres else fail
                     fail = fail if traction and machines[at] > 0.0 else OK
-                    axle_code[at] = fail
-                    axle_value[at] = tw if tyres else needed
-                    axle_limit[at] = grip_a if tyres else env
-                    hits += fail != OK
-            failed = failed or hits > 0
+                    place = (_AXLE + a) * LANES + j
+                    code[place] = fail
+                    value[place] = tw * per_radius[j] if tyres else needed
+                    limit[place] = grip_a * per_radius[j] if tyres else env
+                    found += fail != OK
+                hits[_AXLE + a] = found
             if coasts > 0:  # ... braking that would draw power: spinning idle, if that costs less
                 for a in range(2):
+                    if not any_axle[a]:
+                        continue
                     for j in range(LANES):
                         at = a * LANES + j
-                        fx = cell_fx[at]
+                        fx = frac[at]
                         r0 = np.uint64(idle_row[at])
                         idle_loss = ((1.0 - fx) * idle[r0] + fx * idle[r0 + one]) * loss_scale[at]
-                        drawn = machines[at] * torque[at] * w_wheel[j] * gear[at] + machine_loss[at]
+                        drawn = drawn_w[at]
                         coast = axle_torque[at] < 0.0 and drawn > 0.0 and drawn > idle_loss
                         torque[at] = 0.0 if coast else torque[at]
                         machine_loss[at] = idle_loss if coast else machine_loss[at]
@@ -513,34 +512,42 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                     at = a * LANES + j
                     tw = axle_torque[at]
                     w = w_wheel[j]
-                    shaft_torque = machines[at] * torque[at]
-                    at_wheel = shaft_torque * (
-                        wheel_up[at] if shaft_torque >= 0.0 else wheel_down[at]
-                    )
+                    shaft_nm = machines[at] * torque[at]
+                    at_wheel = shaft_nm * (wheel_up[at] if shaft_nm >= 0.0 else wheel_down[at])
                     friction = 0.0 if tw >= 0.0 else max(0.0, (at_wheel - tw) * w)
-                    shaft = shaft_torque * w * gear[at]
+                    shaft = shaft_nm * speed[at]
                     driven = machines[at] > 0.0
                     electric[j] += shaft + machine_loss[at] if driven else 0.0
                     e_machine[j] += machine_loss[at] * step if driven else 0.0
                     e_gear[j] += (shaft - at_wheel * w) * step if driven else 0.0
                     e_friction[j] += friction * step if driven else 0.0
         # Battery, eq. (8)-(13).
-        hits = 0
+        moved = 0
+        for j in range(LANES):
+            oi, of = _cell(soc[j] * top_soc, top_soc)
+            moved += oi != ocv_cell[j]
+        if moved > 0:
+            for j in range(LANES):
+                oi, of = _cell(soc[j] * top_soc, top_soc)
+                o0 = np.uint64(oi)
+                ocv_cell[j] = oi
+                ocv_low[j] = ocv_table[o0]
+                ocv_high[j] = ocv_table[o0 + one]
+        found = 0
         for j in range(LANES):
             p_bat = electric[j] + aux[j]
             r = r_bat[j]
-            x_soc = min(max(soc[j], 0.0), 1.0) * n_ocv
-            i = min(np.uint64(x_soc), np.uint64(n_ocv - 1))
-            ocv = (ocv_table[i] + (x_soc - i) * (ocv_table[i + one] - ocv_table[i])) * cells_series[
-                j
-            ]
+            oi, of = _cell(soc[j] * top_soc, top_soc)
+            ocv = (ocv_low[j] + of * (ocv_high[j] - ocv_low[j])) * cells_series[j]
             most = ocv * ocv * quarter_per_r[j]
             short = ocv * ocv - 4.0 * p_bat * r < 0.0
-            battery_code[j] = BATTERY_POWER if short else OK
-            battery_value[j] = p_bat
-            battery_limit[j] = most
+            at = _BATTERY * LANES + j
+            code[at] = BATTERY_POWER if short else OK
+            value[at] = p_bat
+            limit[at] = most
             p_bat = most if short else p_bat
-            current = 2.0 * p_bat / (ocv + math.sqrt(ocv * ocv - 4.0 * p_bat * r))
+            root = 0.0 if short else math.sqrt(ocv * ocv - 4.0 * p_bat * r)  # (as the reference)
+            current = 2.0 * p_bat / (ocv + root)
             e_cells[j] += ocv * current * step
             e_terminal[j] += p_bat * step
             e_battery[j] += current * current * r * step
@@ -548,38 +555,38 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
             left_soc = soc[j] - current * (step * per_charge[j])
             soc[j] = left_soc
             empty, full = left_soc < 0.0, left_soc > 1.0
-            charge_code[j] = DEPLETED if empty else (OVERCHARGED if full else OK)
-            charge_value[j] = -left_soc if empty else left_soc
-            charge_limit[j] = 0.0 if empty else 1.0
-            hits += short or empty or full
-        if failed or hits > 0:  # record this step's failures, in the reference's order
-            for j in range(count):
-                d = first + j
-                for a in range(2):
-                    at = a * LANES + j
-                    if speed_code[at] != OK:
-                        _fail(out, d, k, SPEED, speed_value[at], w_max[at])
-                        speed_code[at] = OK
-                if split_code[j] != OK:
-                    tyres = split_code[j] == ADHESION  # a force (N), else a wheel torque
-                    scale = per_radius[j] if tyres else 1.0
-                    _fail(out, d, k, split_code[j], split_value[j] * scale, split_limit[j] * scale)
-                    split_code[j] = OK
-                for a in range(2):
-                    at = a * LANES + j
-                    if axle_code[at] != OK:
-                        tyres = axle_code[at] == ADHESION
-                        scale = per_radius[j] if tyres else 1.0
-                        _fail(
-                            out, d, k, axle_code[at], axle_value[at] * scale, axle_limit[at] * scale
-                        )
-                        axle_code[at] = OK
-                if battery_code[j] != OK:
-                    _fail(out, d, k, BATTERY_POWER, battery_value[j], battery_limit[j])
-                    battery_code[j] = OK
-                if charge_code[j] != OK:
-                    _fail(out, d, k, charge_code[j], charge_value[j], charge_limit[j])
-                    charge_code[j] = OK
+            at = _CHARGE * LANES + j
+            code[at] = DEPLETED if empty else (OVERCHARGED if full else OK)
+            value[at] = -left_soc if empty else left_soc
+            limit[at] = 0.0 if empty else 1.0
+            found += short or empty or full
+        hits[_BATTERY] = found  # (both battery places: the loop below looks at each)
+        hits[_CHARGE] = found
+        # This step's failures: the largest violation, and each design's first failure.
+        for p in range(_PLACES):
+            if hits[p] == 0:
+                continue
+            firsts = 0
+            for j in range(LANES):
+                at = p * LANES + j
+                failed = code[at] != OK
+                lim_at = limit[at]
+                excess = (value[at] - lim_at) / lim_at if lim_at > 0.0 else 1.0
+                worse = failed and excess > violation[j]
+                violation[j] = excess if worse else violation[j]
+                firsts += failed and status[j] == OK
+            if firsts > 0:
+                for j in range(count):
+                    at = p * LANES + j
+                    if code[at] != OK and status[j] == OK:
+                        d = first + j
+                        status[j] = code[at]
+                        out.status[d] = code[at]
+                        out.fail_step[d] = k
+                        out.values[d, FAIL_VALUE] = value[at]
+                        out.values[d, FAIL_LIMIT] = limit[at]
+            for j in range(LANES):
+                code[p * LANES + j] = OK
     values = out.values
     for j in range(count):
         d = first + j
@@ -595,3 +602,4 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
         values[d, E_FRICTION] = e_friction[j]
         values[d, E_AUX] = e_aux[j]
         values[d, SOC_END] = soc[j]
+        values[d, VIOLATION] = violation[j]

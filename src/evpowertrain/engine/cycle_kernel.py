@@ -290,7 +290,11 @@ def simulate_design(d, designs, maps, battery, split, steps, out):
         if disc < 0.0:
             step_code = _fail(out, d, k, BATTERY_POWER, p_bat, ocv * ocv / (4.0 * r_bat))
             p_bat = ocv * ocv / (4.0 * r_bat)
-        current = terminal_current_a(p_bat, ocv, r_bat)
+            # At the pack's most power the discriminant is 0: eq. (13)'s root taken of the
+            # rounding left in V^2 - 4 P R would move the current by 1e-7 of itself.
+            current = 2.0 * p_bat / ocv
+        else:
+            current = terminal_current_a(p_bat, ocv, r_bat)
         e_cells += ocv * current * step
         e_terminal += p_bat * step
         e_battery += current * current * r_bat * step

@@ -6,7 +6,8 @@ not overlap its loads. Arrays from `np.empty` come from the heap through a call 
 into, so it cannot prove that of them; an array on the stack (an `alloca` that does not escape
 the function) is a memory object of its own, which it can. `lanes()` and `int_lanes()` give
 such arrays, `LANES` long (`axle_lanes()`, `int_axle_lanes()`: a lane per axle, twice that),
-as numba arrays with no owner (no reference counting). They live
+as numba arrays with no owner (no reference counting); `stack_array` makes such an intrinsic
+for another type or length. They live
 until the function that calls them returns: never return one or keep it past that.
 """
 
@@ -21,7 +22,7 @@ from numba.np.arrayobj import make_array, populate_array
 LANES = 32
 
 
-def _stack_array(dtype, length, name):
+def stack_array(dtype, length, name):
     """An intrinsic `name` returning a C-contiguous array of `length` items of `dtype` on the
     stack."""
     array_type = types.Array(dtype, 1, "C")
@@ -50,10 +51,10 @@ def _stack_array(dtype, length, name):
 
 
 #: A float64 lane array on the caller's stack (uninitialised).
-lanes = _stack_array(types.float64, LANES, "lanes")
+lanes = stack_array(types.float64, LANES, "lanes")
 #: An int64 lane array on the caller's stack (uninitialised).
-int_lanes = _stack_array(types.int64, LANES, "int_lanes")
+int_lanes = stack_array(types.int64, LANES, "int_lanes")
 #: A float64 array of a lane per axle: front [0, LANES), rear [LANES, 2 LANES).
-axle_lanes = _stack_array(types.float64, 2 * LANES, "axle_lanes")
+axle_lanes = stack_array(types.float64, 2 * LANES, "axle_lanes")
 #: An int64 array of a lane per axle.
-int_axle_lanes = _stack_array(types.int64, 2 * LANES, "int_axle_lanes")
+int_axle_lanes = stack_array(types.int64, 2 * LANES, "int_axle_lanes")
