@@ -1,5 +1,9 @@
 """The 0-100 km/h run, eq. (27)-(30): T = integral from 0 to V of M / f_w(v) dv; where adhesion
-is on, f_w is what the tyres transmit (model/adhesion.py)."""
+is on, f_w is what the tyres transmit (model/adhesion.py).
+
+Two kernels compute the same results: "block" (accel_block.py, the default: blocks of designs
+side by side, in the CPU's vector units) and "reference" (here: one design at a time, the form
+the equations are written in). The tests hold them to each other."""
 
 from __future__ import annotations
 
@@ -8,23 +12,33 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from evpowertrain.engine.accel_block import accel_blocks
 from evpowertrain.engine.columns import ADHESION, OK, SPEED, TORQUE
 from evpowertrain.engine.cycle_kernel import overspeed
 from evpowertrain.engine.inputs import EngineInputs
 from evpowertrain.engine.records import accel_outputs, axle_machines, pack
+from evpowertrain.errors import invalid
 from evpowertrain.model.adhesion import traction_net_force_n
 from evpowertrain.model.torque_split import axle_capacity_nm
 
+KERNELS = ("block", "reference")
 
-def accel_time(inputs: EngineInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (30) for every design: (time to the target speed s, status, speed reached m/s).
+
+def accel_time(
+    inputs: EngineInputs, kernel: str = "block"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (30) for every design with `kernel` (one of `KERNELS`): (time to the target speed
+    s, status, speed reached m/s).
 
     Status is OK, or SPEED / TORQUE / ADHESION where the target cannot be reached (time is
     inf).
     """
+    if kernel not in KERNELS:
+        raise invalid("kernel", kernel, " or ".join(repr(k) for k in KERNELS))
     out = accel_outputs(len(inputs))
     records = pack(inputs)
-    accel_batch(records.designs, records.maps, records.accel, out)
+    run = accel_blocks if kernel == "block" else accel_batch
+    run(records.designs, records.maps, records.accel, out)
     return out.time_s, out.status, out.reached_mps
 
 

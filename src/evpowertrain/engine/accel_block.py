@@ -1,0 +1,213 @@
+"""The 0-100 km/h run, eq. (27)-(30), for blocks of `BLOCK` designs side by side: speed points
+in the outer loop, the block's designs (lanes) in the inner one, so that the inner loop runs in
+the CPU's vector units. The same arithmetic as the reference kernel (accel.py, `accel_design`),
+operation for operation, so the results agree to the bit.
+
+What keeps the inner loop vectorisable in numba: per-lane state in stack arrays (`_lanes`: LLVM
+can prove they alias nothing, which it cannot for heap scratch arrays), branches written as
+selects (`&`, `|`, conditional expressions; a per-lane `done` mask instead of `break`),
+unsigned table indices (no negative-index wraparound code), no array handed to a helper inside
+the loop (reference counting), and division by zero giving inf (`error_model="numpy"`) rather
+than a checked exception.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from llvmlite import ir
+from numba import carray, njit, prange, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from evpowertrain.engine.columns import ADHESION, OK, SPEED, TORQUE
+
+#: Designs per block: lanes of the inner loop (4 AVX-512 or 8 AVX2 vectors of doubles).
+BLOCK = 32
+#: A machine speed counts as over its limit above limit x this (as `cycle_kernel.overspeed`).
+OVERSPEED = 1.0 + 1e-12
+
+
+@intrinsic
+def _lanes(typingctx, like):
+    """A pointer to BLOCK uninitialised values of the type of `like`, on the stack of the
+    calling function (alloca in its entry block)."""
+    sig = types.CPointer(like)(like)
+
+    def codegen(context, builder, signature, args):
+        ty = context.get_data_type(signature.args[0])
+        return cgutils.alloca_once(builder, ty, size=ir.Constant(ir.IntType(64), BLOCK))
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def _cell(x, top_cell):
+    """The envelope interval (unsigned) of grid coordinate x: min(int(x), top_cell) for x >= 0,
+    and in range whatever x is (0 below, top_cell for NaN), so that a lane whose result is
+    discarded never reads outside the table."""
+    x = x if x < top_cell else top_cell
+    x = x if x > 0.0 else 0.0
+    return np.uint64(np.int64(x))
+
+
+@njit(parallel=True, cache=True)
+def accel_blocks(designs, maps, accel, out):
+    """Eq. (30) for every design, a block of BLOCK designs per task; fills `out`."""
+    n = designs.mass_kg.shape[0]
+    for b in prange((n + BLOCK - 1) // BLOCK):
+        accel_block(b * BLOCK, designs, maps, accel, out)
+
+
+@njit(cache=True, error_model="numpy")
+def accel_block(start, designs, maps, accel, out):
+    """Eq. (27)-(30) for designs start .. start + BLOCK - 1 (those that exist): the reference
+    kernel's trapezoid rule and failure tests (`accel.accel_design`), lane by lane; fills
+    out.time_s, out.status, out.reached_mps (s, code, m/s) of those designs."""
+    n = min(BLOCK, designs.mass_kg.shape[0] - start)
+    g = designs.gravity
+    target, steps = accel.accel_target_mps, accel.accel_steps
+    dv = target / steps
+    env = maps.envelope_motoring
+    cells = env.shape[1] - 1  # envelope intervals
+    top_cell = float(cells - 1)  # the last interval's lower end
+    one = np.uint64(1)
+
+    # Per-lane constants.
+    mass = carray(_lanes(0.0), BLOCK)
+    radius = carray(_lanes(0.0), BLOCK)
+    road_a = carray(_lanes(0.0), BLOCK)
+    road_b = carray(_lanes(0.0), BLOCK)
+    road_c = carray(_lanes(0.0), BLOCK)
+    adhesion = carray(_lanes(False), BLOCK)
+    grip_f = carray(_lanes(0.0), BLOCK)  # mu m g s_f (N)
+    grip_r = carray(_lanes(0.0), BLOCK)  # mu m g (1 - s_f) (N)
+    lift_f = carray(_lanes(0.0), BLOCK)  # 1 + mu h / L
+    lift_r = carray(_lanes(0.0), BLOCK)  # 1 - mu h / L
+    # Per axle: front, rear.
+    driven_f = carray(_lanes(False), BLOCK)
+    driven_r = carray(_lanes(False), BLOCK)
+    machines_f = carray(_lanes(0.0), BLOCK)
+    machines_r = carray(_lanes(0.0), BLOCK)
+    ratio_f = carray(_lanes(0.0), BLOCK)
+    ratio_r = carray(_lanes(0.0), BLOCK)
+    eta_f = carray(_lanes(0.0), BLOCK)
+    eta_r = carray(_lanes(0.0), BLOCK)
+    peak_f = carray(_lanes(0.0), BLOCK)
+    peak_r = carray(_lanes(0.0), BLOCK)
+    top_f = carray(_lanes(0.0), BLOCK)  # speed limit (rad/s)
+    top_r = carray(_lanes(0.0), BLOCK)
+    over_f = carray(_lanes(0.0), BLOCK)  # speed limit x OVERSPEED (rad/s)
+    over_r = carray(_lanes(0.0), BLOCK)
+    kind_f = carray(_lanes(one), BLOCK)  # map row
+    kind_r = carray(_lanes(one), BLOCK)
+    # Per-lane state.
+    done = carray(_lanes(False), BLOCK)  # failed, or a padding lane past the batch
+    status = carray(_lanes(np.int64(0)), BLOCK)
+    reached = carray(_lanes(0.0), BLOCK)
+    total = carray(_lanes(0.0), BLOCK)
+    previous = carray(_lanes(0.0), BLOCK)
+
+    for j in range(BLOCK):
+        d = start + (j if j < n else 0)  # padding lanes copy the block's first design
+        mass[j] = designs.mass_kg[d]
+        radius[j] = designs.wheel_radius_m[d]
+        road_a[j] = designs.road_load_a_n[d]
+        road_b[j] = designs.road_load_b_n_per_mps[d]
+        road_c[j] = designs.road_load_c_n_per_mps2[d]
+        adhesion[j] = designs.adhesion_limited[d]
+        friction, share = designs.friction_coefficient[d], designs.front_static_load_share[d]
+        k = friction * (designs.cg_height_m[d] / designs.wheelbase_m[d])
+        weight = mass[j] * g
+        grip_f[j] = friction * weight * share
+        grip_r[j] = friction * weight * (1.0 - share)
+        lift_f[j] = 1.0 + k
+        lift_r[j] = 1.0 - k
+        driven_f[j] = designs.machines[d, 0] > 0
+        driven_r[j] = designs.machines[d, 1] > 0
+        machines_f[j] = designs.machines[d, 0]
+        machines_r[j] = designs.machines[d, 1]
+        ratio_f[j] = designs.gear_ratio[d, 0]
+        ratio_r[j] = designs.gear_ratio[d, 1]
+        eta_f[j] = designs.gear_efficiency[d, 0]
+        eta_r[j] = designs.gear_efficiency[d, 1]
+        peak_f[j] = designs.peak_torque_nm[d, 0]
+        peak_r[j] = designs.peak_torque_nm[d, 1]
+        top_f[j] = designs.max_speed_rad_s[d, 0]
+        top_r[j] = designs.max_speed_rad_s[d, 1]
+        over_f[j] = top_f[j] * OVERSPEED
+        over_r[j] = top_r[j] * OVERSPEED
+        kind_f[j] = np.uint64(designs.map_id[d, 0])
+        kind_r[j] = np.uint64(designs.map_id[d, 1])
+        done[j] = j >= n
+        status[j] = OK
+        reached[j] = 0.0
+        total[j] = 0.0
+        previous[j] = 0.0
+
+    for i in range(steps + 1):
+        v = target * i / steps
+        later = i > 0
+        alive = 0
+        for j in range(BLOCK):
+            w_wheel = v / radius[j]
+            resistance = road_a[j] + road_b[j] * v + road_c[j] * v * v
+            # Front axle: eq. (4), the envelope at the machine speed (`envelope_torque_nm`),
+            # its wheel torque (`axle_capacity_nm`) and force.
+            speed = w_wheel * ratio_f[j]
+            x = (0.0 if 0.0 > speed else speed) / top_f[j] * cells
+            cell = _cell(x, top_cell)
+            f = x - cell
+            lo, hi = env[kind_f[j], cell], env[kind_f[j], cell + one]
+            limit = 0.0 if speed > top_f[j] else ((1.0 - f) * lo + f * hi) * peak_f[j]
+            cap = machines_f[j] * limit * ratio_f[j] * eta_f[j]
+            push_f = cap / radius[j] if driven_f[j] else 0.0
+            fast = driven_f[j] & (speed > over_f[j])
+            # Rear axle, the same.
+            speed = w_wheel * ratio_r[j]
+            x = (0.0 if 0.0 > speed else speed) / top_r[j] * cells
+            cell = _cell(x, top_cell)
+            f = x - cell
+            lo, hi = env[kind_r[j], cell], env[kind_r[j], cell + one]
+            limit = 0.0 if speed > top_r[j] else ((1.0 - f) * lo + f * hi) * peak_r[j]
+            cap = machines_r[j] * limit * ratio_r[j] * eta_r[j]
+            push_r = cap / radius[j] if driven_r[j] else 0.0
+            fast = fast | (driven_r[j] & (speed > over_r[j]))
+
+            force = -resistance
+            force = force + push_f if driven_f[j] else force
+            force = force + push_r if driven_r[j] else force
+            moves = force > 0.0
+            # `traction_net_force_n`, its cases as selects.
+            best = force
+            cand = (grip_f[j] + push_r - resistance) / lift_f[j]
+            best = min(best, cand) if push_f > 0.0 else best
+            cand = (push_f + grip_r[j] - resistance) / lift_r[j]
+            best = min(best, cand) if push_r > 0.0 else best
+            cand = grip_f[j] + grip_r[j] - resistance
+            best = min(best, cand) if (push_f > 0.0) & (push_r > 0.0) else best
+            force = best if adhesion[j] else force
+
+            code = SPEED if fast else OK
+            stalled = (code == OK) & (force <= 0.0)
+            code = (ADHESION if moves else TORQUE) if stalled else code
+            integrand = mass[j] / force  # eq. (28)
+            live = not done[j]
+            fails = live & (code != OK)
+            going = live & (code == OK)
+            status[j] = code if fails else status[j]
+            reached[j] = v if fails else reached[j]
+            step = 0.5 * (integrand + previous[j]) * dv
+            total[j] = total[j] + step if going & later else total[j]
+            previous[j] = integrand if going else previous[j]
+            done[j] = done[j] | fails
+            alive += going
+        if alive == 0:
+            break
+
+    for j in range(n):
+        d = start + j
+        out.status[d] = status[j]
+        out.time_s[d] = math.inf if done[j] else total[j]
+        out.reached_mps[d] = reached[j] if done[j] else target
