@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from llvmlite import ir
 from numba import carray, njit, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic
@@ -37,7 +36,7 @@ def _lanes(typingctx, like):
 
     def codegen(context, builder, signature, args):
         ty = context.get_data_type(signature.args[0])
-        return cgutils.alloca_once(builder, ty, size=ir.Constant(ir.IntType(64), BLOCK))
+        return cgutils.alloca_once(builder, ty, size=context.get_constant(types.intp, BLOCK))
 
     return sig, codegen
 
@@ -156,7 +155,7 @@ def accel_block(start, designs, maps, accel, out):
             # Front axle: eq. (4), the envelope at the machine speed (`envelope_torque_nm`),
             # its wheel torque (`axle_capacity_nm`) and force.
             speed = w_wheel * ratio_f[j]
-            x = (0.0 if 0.0 > speed else speed) / top_f[j] * cells
+            x = (0.0 if speed < 0.0 else speed) / top_f[j] * cells
             cell = _cell(x, top_cell)
             f = x - cell
             lo, hi = env[kind_f[j], cell], env[kind_f[j], cell + one]
@@ -166,7 +165,7 @@ def accel_block(start, designs, maps, accel, out):
             fast = driven_f[j] & (speed > over_f[j])
             # Rear axle, the same.
             speed = w_wheel * ratio_r[j]
-            x = (0.0 if 0.0 > speed else speed) / top_r[j] * cells
+            x = (0.0 if speed < 0.0 else speed) / top_r[j] * cells
             cell = _cell(x, top_cell)
             f = x - cell
             lo, hi = env[kind_r[j], cell], env[kind_r[j], cell + one]
