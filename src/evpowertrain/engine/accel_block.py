@@ -107,6 +107,14 @@ def accel_block(start, designs, maps, accel, out):
     reached = carray(_lanes(0.0), BLOCK)
     total = carray(_lanes(0.0), BLOCK)
     previous = carray(_lanes(0.0), BLOCK)
+    # Per-lane values of one speed point.
+    push_f = carray(_lanes(0.0), BLOCK)  # the machines' force at the wheels (N)
+    push_r = carray(_lanes(0.0), BLOCK)
+    fast_f = carray(_lanes(False), BLOCK)  # over the speed limit
+    fast_r = carray(_lanes(False), BLOCK)
+    resistance = carray(_lanes(0.0), BLOCK)  # road load (N)
+    force = carray(_lanes(0.0), BLOCK)  # net accelerating force (N)
+    moves = carray(_lanes(False), BLOCK)  # the machines alone beat the road load
 
     for j in range(BLOCK):
         d = start + (j if j < n else 0)  # padding lanes copy the block's first design
@@ -144,54 +152,66 @@ def accel_block(start, designs, maps, accel, out):
         reached[j] = 0.0
         total[j] = 0.0
         previous[j] = 0.0
+        push_f[j] = push_r[j] = 0.0
+        fast_f[j] = fast_r[j] = False
+    any_f = any_r = any_adhesion = False
+    for j in range(n):
+        any_f |= driven_f[j]
+        any_r |= driven_r[j]
+        any_adhesion |= adhesion[j]
 
     for i in range(steps + 1):
         v = target * i / steps
         later = i > 0
+        # Each axle's force at the wheels (N), where any design of the block drives it:
+        # eq. (4), the envelope at the machine speed (`envelope_torque_nm`), the axle's wheel
+        # torque (`axle_capacity_nm`).
+        if any_f:
+            for j in range(BLOCK):
+                speed = v / radius[j] * ratio_f[j]
+                x = (0.0 if speed < 0.0 else speed) / top_f[j] * cells
+                cell = _cell(x, top_cell)
+                f = x - cell
+                lo, hi = env[kind_f[j], cell], env[kind_f[j], cell + one]
+                limit = 0.0 if speed > top_f[j] else ((1.0 - f) * lo + f * hi) * peak_f[j]
+                cap = machines_f[j] * limit * ratio_f[j] * eta_f[j]
+                push_f[j] = cap / radius[j] if driven_f[j] else 0.0
+                fast_f[j] = driven_f[j] & (speed > over_f[j])
+        if any_r:
+            for j in range(BLOCK):
+                speed = v / radius[j] * ratio_r[j]
+                x = (0.0 if speed < 0.0 else speed) / top_r[j] * cells
+                cell = _cell(x, top_cell)
+                f = x - cell
+                lo, hi = env[kind_r[j], cell], env[kind_r[j], cell + one]
+                limit = 0.0 if speed > top_r[j] else ((1.0 - f) * lo + f * hi) * peak_r[j]
+                cap = machines_r[j] * limit * ratio_r[j] * eta_r[j]
+                push_r[j] = cap / radius[j] if driven_r[j] else 0.0
+                fast_r[j] = driven_r[j] & (speed > over_r[j])
+        for j in range(BLOCK):
+            resistance[j] = road_a[j] + road_b[j] * v + road_c[j] * v * v
+            net = -resistance[j]
+            net = net + push_f[j] if driven_f[j] else net
+            net = net + push_r[j] if driven_r[j] else net
+            force[j] = net
+            moves[j] = net > 0.0
+        if any_adhesion:  # `traction_net_force_n`, its cases as selects
+            for j in range(BLOCK):
+                pf, pr, r = push_f[j], push_r[j], resistance[j]
+                best = force[j]
+                cand = (grip_f[j] + pr - r) / lift_f[j]
+                best = min(best, cand) if pf > 0.0 else best
+                cand = (pf + grip_r[j] - r) / lift_r[j]
+                best = min(best, cand) if pr > 0.0 else best
+                cand = grip_f[j] + grip_r[j] - r
+                best = min(best, cand) if (pf > 0.0) & (pr > 0.0) else best
+                force[j] = best if adhesion[j] else force[j]
         alive = 0
         for j in range(BLOCK):
-            w_wheel = v / radius[j]
-            resistance = road_a[j] + road_b[j] * v + road_c[j] * v * v
-            # Front axle: eq. (4), the envelope at the machine speed (`envelope_torque_nm`),
-            # its wheel torque (`axle_capacity_nm`) and force.
-            speed = w_wheel * ratio_f[j]
-            x = (0.0 if speed < 0.0 else speed) / top_f[j] * cells
-            cell = _cell(x, top_cell)
-            f = x - cell
-            lo, hi = env[kind_f[j], cell], env[kind_f[j], cell + one]
-            limit = 0.0 if speed > top_f[j] else ((1.0 - f) * lo + f * hi) * peak_f[j]
-            cap = machines_f[j] * limit * ratio_f[j] * eta_f[j]
-            push_f = cap / radius[j] if driven_f[j] else 0.0
-            fast = driven_f[j] & (speed > over_f[j])
-            # Rear axle, the same.
-            speed = w_wheel * ratio_r[j]
-            x = (0.0 if speed < 0.0 else speed) / top_r[j] * cells
-            cell = _cell(x, top_cell)
-            f = x - cell
-            lo, hi = env[kind_r[j], cell], env[kind_r[j], cell + one]
-            limit = 0.0 if speed > top_r[j] else ((1.0 - f) * lo + f * hi) * peak_r[j]
-            cap = machines_r[j] * limit * ratio_r[j] * eta_r[j]
-            push_r = cap / radius[j] if driven_r[j] else 0.0
-            fast = fast | (driven_r[j] & (speed > over_r[j]))
-
-            force = -resistance
-            force = force + push_f if driven_f[j] else force
-            force = force + push_r if driven_r[j] else force
-            moves = force > 0.0
-            # `traction_net_force_n`, its cases as selects.
-            best = force
-            cand = (grip_f[j] + push_r - resistance) / lift_f[j]
-            best = min(best, cand) if push_f > 0.0 else best
-            cand = (push_f + grip_r[j] - resistance) / lift_r[j]
-            best = min(best, cand) if push_r > 0.0 else best
-            cand = grip_f[j] + grip_r[j] - resistance
-            best = min(best, cand) if (push_f > 0.0) & (push_r > 0.0) else best
-            force = best if adhesion[j] else force
-
-            code = SPEED if fast else OK
-            stalled = (code == OK) & (force <= 0.0)
-            code = (ADHESION if moves else TORQUE) if stalled else code
-            integrand = mass[j] / force  # eq. (28)
+            code = SPEED if fast_f[j] | fast_r[j] else OK
+            stalled = (code == OK) & (force[j] <= 0.0)
+            code = (ADHESION if moves[j] else TORQUE) if stalled else code
+            integrand = mass[j] / force[j]  # eq. (28)
             live = not done[j]
             fails = live & (code != OK)
             going = live & (code == OK)
