@@ -3,6 +3,8 @@ designs of every topology, alone and mixed, with adhesion on and off and with de
 every way, over batch sizes around the block size; and its inner loop in vector instructions."""
 
 import re
+import subprocess
+import sys
 import zlib
 from dataclasses import replace
 
@@ -123,13 +125,26 @@ def test_an_unknown_kernel_is_refused(leaf):
         engine.accel_time(inputs, kernel="fast")
 
 
-def test_the_block_kernels_are_cached():
-    from numba.core.caching import NullCache
+SECOND_RUN = """
+import numpy as np, evpowertrain as evpt
+from evpowertrain import engine
+from evpowertrain.engine.accel_block import accel_blocks
+from evpowertrain.evaluation import engine_inputs
+leaf = evpt.load_vehicle()
+batch = evpt.DesignBatch.for_topology("SM-SA", front_kw=80.0, front_ratio=8.0)
+engine.accel_time(engine_inputs(leaf, batch))
+print(sum(accel_blocks.stats.cache_hits.values()), sum(accel_blocks.stats.cache_misses.values()))
+"""
 
-    from evpowertrain.engine.accel_block import accel_blocks
 
-    for kernel in (accel_blocks, accel_block):
-        assert not isinstance(kernel._cache, NullCache)
+def test_a_second_process_loads_the_block_kernel_from_the_cache(leaf):
+    # This process compiled it (cache=True writes it out); another one must not compile again.
+    batch = evpt.DesignBatch.for_topology("SM-SA", front_kw=80.0, front_ratio=8.0)
+    engine.accel_time(engine_inputs(leaf, batch))
+    run = subprocess.run(
+        [sys.executable, "-c", SECOND_RUN], capture_output=True, text=True, check=True
+    )
+    assert run.stdout.split() == ["1", "0"], run.stdout + run.stderr
 
 
 # Packed double arithmetic (vmulpd, vdivpd, vfmadd231pd, ...) on vector registers.
