@@ -7,6 +7,7 @@ run, at 1 and 2 threads, on batches of the packaged LEAF (median of repeats).
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -40,6 +41,7 @@ def main() -> None:
     parser.add_argument("--presets", nargs="+", default=["SM-SA", "DM-DA"])
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     args = parser.parse_args()
+    print(f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())} on {os.cpu_count()} CPUs")
     vehicle = evpt.load_vehicle()
     print(f"{'preset':7} {'designs':>7} {'threads':>7} {'block ns':>9} {'ref ns':>9} {'ratio':>6}")
     for preset in args.presets:
