@@ -21,11 +21,10 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from evpowertrain.engine.columns import ADHESION, OK, SPEED, TORQUE
+from evpowertrain.engine.cycle_kernel import overspeed
 
 #: Designs per block: lanes of the inner loop (4 AVX-512 or 8 AVX2 vectors of doubles).
 BLOCK = 32
-#: A machine speed counts as over its limit above limit x this (as `cycle_kernel.overspeed`).
-OVERSPEED = 1.0 + 1e-12
 
 
 @intrinsic
@@ -97,8 +96,6 @@ def accel_block(start, designs, maps, accel, out):
     peak_r = carray(_lanes(0.0), BLOCK)
     top_f = carray(_lanes(0.0), BLOCK)  # speed limit (rad/s)
     top_r = carray(_lanes(0.0), BLOCK)
-    over_f = carray(_lanes(0.0), BLOCK)  # speed limit x OVERSPEED (rad/s)
-    over_r = carray(_lanes(0.0), BLOCK)
     kind_f = carray(_lanes(one), BLOCK)  # map row
     kind_r = carray(_lanes(one), BLOCK)
     # Per-lane state.
@@ -143,8 +140,6 @@ def accel_block(start, designs, maps, accel, out):
         peak_r[j] = designs.peak_torque_nm[d, 1]
         top_f[j] = designs.max_speed_rad_s[d, 0]
         top_r[j] = designs.max_speed_rad_s[d, 1]
-        over_f[j] = top_f[j] * OVERSPEED
-        over_r[j] = top_r[j] * OVERSPEED
         kind_f[j] = np.uint64(designs.map_id[d, 0])
         kind_r[j] = np.uint64(designs.map_id[d, 1])
         done[j] = j >= n
@@ -176,7 +171,7 @@ def accel_block(start, designs, maps, accel, out):
                 limit = 0.0 if speed > top_f[j] else ((1.0 - f) * lo + f * hi) * peak_f[j]
                 cap = machines_f[j] * limit * ratio_f[j] * eta_f[j]
                 push_f[j] = cap / radius[j] if driven_f[j] else 0.0
-                fast_f[j] = driven_f[j] & (speed > over_f[j])
+                fast_f[j] = driven_f[j] & overspeed(speed, top_f[j])
         if any_r:
             for j in range(BLOCK):
                 speed = v / radius[j] * ratio_r[j]
@@ -187,7 +182,7 @@ def accel_block(start, designs, maps, accel, out):
                 limit = 0.0 if speed > top_r[j] else ((1.0 - f) * lo + f * hi) * peak_r[j]
                 cap = machines_r[j] * limit * ratio_r[j] * eta_r[j]
                 push_r[j] = cap / radius[j] if driven_r[j] else 0.0
-                fast_r[j] = driven_r[j] & (speed > over_r[j])
+                fast_r[j] = driven_r[j] & overspeed(speed, top_r[j])
         for j in range(BLOCK):
             resistance[j] = road_a[j] + road_b[j] * v + road_c[j] * v * v
             net = -resistance[j]
