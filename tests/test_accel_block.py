@@ -17,7 +17,8 @@ from llvmlite import binding as llvm
 
 import evpowertrain as evpt
 from evpowertrain import engine
-from evpowertrain.engine.accel_block import BLOCK, accel_block
+from evpowertrain.engine.accel_block import accel_block
+from evpowertrain.engine.lanes import LANES as BLOCK
 from evpowertrain.engine.records import accel_outputs, pack
 from evpowertrain.errors import EvptError
 from evpowertrain.evaluation import engine_inputs

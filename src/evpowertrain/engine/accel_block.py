@@ -1,9 +1,9 @@
-"""The 0-100 km/h run, eq. (27)-(30), for blocks of `BLOCK` designs side by side: speed points
+"""The 0-100 km/h run, eq. (27)-(30), for blocks of `LANES` designs side by side: speed points
 in the outer loop, the block's designs (lanes) in the inner one, so that the inner loop runs in
 the CPU's vector units. The same arithmetic as the reference kernel (accel.py, `accel_design`),
 operation for operation, so the results agree to the bit.
 
-What keeps the inner loop vectorisable in numba: per-lane state in stack arrays (`_lanes`: LLVM
+What keeps the inner loop vectorisable in numba: per-lane state in stack arrays (lanes.py: LLVM
 can prove they alias nothing, which it cannot for heap scratch arrays), branches written as
 selects (`&`, `|`, conditional expressions; a per-lane `done` mask instead of `break`),
 unsigned table indices (no negative-index wraparound code), no array handed to a helper inside
@@ -16,28 +16,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import carray, njit, prange, types
-from numba.core import cgutils
-from numba.extending import intrinsic
+from numba import njit, prange
 
 from evpowertrain.engine.columns import ADHESION, OK, SPEED, TORQUE
 from evpowertrain.engine.cycle_kernel import overspeed
-
-#: Designs per block: lanes of the inner loop (4 AVX-512 or 8 AVX2 vectors of doubles).
-BLOCK = 32
-
-
-@intrinsic
-def _lanes(typingctx, like):
-    """A pointer to BLOCK uninitialised values of the type of `like`, on the stack of the
-    calling function (alloca in its entry block)."""
-    sig = types.CPointer(like)(like)
-
-    def codegen(context, builder, signature, args):
-        ty = context.get_data_type(signature.args[0])
-        return cgutils.alloca_once(builder, ty, size=context.get_constant(types.intp, BLOCK))
-
-    return sig, codegen
+from evpowertrain.engine.lanes import LANES, bool_lanes, int_lanes, lanes, uint_lanes
 
 
 @njit(cache=True)
@@ -52,18 +35,18 @@ def _cell(x, top_cell):
 
 @njit(parallel=True, cache=True)
 def accel_blocks(designs, maps, accel, out):
-    """Eq. (30) for every design, a block of BLOCK designs per task; fills `out`."""
+    """Eq. (30) for every design, a block of LANES designs per task; fills `out`."""
     n = designs.mass_kg.shape[0]
-    for b in prange((n + BLOCK - 1) // BLOCK):
-        accel_block(b * BLOCK, designs, maps, accel, out)
+    for b in prange((n + LANES - 1) // LANES):
+        accel_block(b * LANES, designs, maps, accel, out)
 
 
 @njit(cache=True, error_model="numpy")
 def accel_block(start, designs, maps, accel, out):
-    """Eq. (27)-(30) for designs start .. start + BLOCK - 1 (those that exist): the reference
+    """Eq. (27)-(30) for designs start .. start + LANES - 1 (those that exist): the reference
     kernel's trapezoid rule and failure tests (`accel.accel_design`), lane by lane; fills
     out.time_s, out.status, out.reached_mps (s, code, m/s) of those designs."""
-    n = min(BLOCK, designs.mass_kg.shape[0] - start)
+    n = min(LANES, designs.mass_kg.shape[0] - start)
     g = designs.gravity
     target, steps = accel.accel_target_mps, accel.accel_steps
     dv = target / steps
@@ -73,47 +56,47 @@ def accel_block(start, designs, maps, accel, out):
     one = np.uint64(1)
 
     # Per-lane constants.
-    mass = carray(_lanes(0.0), BLOCK)
-    radius = carray(_lanes(0.0), BLOCK)
-    road_a = carray(_lanes(0.0), BLOCK)
-    road_b = carray(_lanes(0.0), BLOCK)
-    road_c = carray(_lanes(0.0), BLOCK)
-    adhesion = carray(_lanes(False), BLOCK)
-    grip_f = carray(_lanes(0.0), BLOCK)  # mu m g s_f (N)
-    grip_r = carray(_lanes(0.0), BLOCK)  # mu m g (1 - s_f) (N)
-    lift_f = carray(_lanes(0.0), BLOCK)  # 1 + mu h / L
-    lift_r = carray(_lanes(0.0), BLOCK)  # 1 - mu h / L
+    mass = lanes()
+    radius = lanes()
+    road_a = lanes()
+    road_b = lanes()
+    road_c = lanes()
+    adhesion = bool_lanes()
+    grip_f = lanes()  # mu m g s_f (N)
+    grip_r = lanes()  # mu m g (1 - s_f) (N)
+    lift_f = lanes()  # 1 + mu h / L
+    lift_r = lanes()  # 1 - mu h / L
     # Per axle: front, rear.
-    driven_f = carray(_lanes(False), BLOCK)
-    driven_r = carray(_lanes(False), BLOCK)
-    machines_f = carray(_lanes(0.0), BLOCK)
-    machines_r = carray(_lanes(0.0), BLOCK)
-    ratio_f = carray(_lanes(0.0), BLOCK)
-    ratio_r = carray(_lanes(0.0), BLOCK)
-    eta_f = carray(_lanes(0.0), BLOCK)
-    eta_r = carray(_lanes(0.0), BLOCK)
-    peak_f = carray(_lanes(0.0), BLOCK)
-    peak_r = carray(_lanes(0.0), BLOCK)
-    top_f = carray(_lanes(0.0), BLOCK)  # speed limit (rad/s)
-    top_r = carray(_lanes(0.0), BLOCK)
-    kind_f = carray(_lanes(one), BLOCK)  # map row
-    kind_r = carray(_lanes(one), BLOCK)
+    driven_f = bool_lanes()
+    driven_r = bool_lanes()
+    machines_f = lanes()
+    machines_r = lanes()
+    ratio_f = lanes()
+    ratio_r = lanes()
+    eta_f = lanes()
+    eta_r = lanes()
+    peak_f = lanes()
+    peak_r = lanes()
+    top_f = lanes()  # speed limit (rad/s)
+    top_r = lanes()
+    kind_f = uint_lanes()  # map row
+    kind_r = uint_lanes()
     # Per-lane state.
-    done = carray(_lanes(False), BLOCK)  # failed, or a padding lane past the batch
-    status = carray(_lanes(np.int64(0)), BLOCK)
-    reached = carray(_lanes(0.0), BLOCK)
-    total = carray(_lanes(0.0), BLOCK)
-    previous = carray(_lanes(0.0), BLOCK)
+    done = bool_lanes()  # failed, or a padding lane past the batch
+    status = int_lanes()
+    reached = lanes()
+    total = lanes()
+    previous = lanes()
     # Per-lane values of one speed point.
-    push_f = carray(_lanes(0.0), BLOCK)  # the machines' force at the wheels (N)
-    push_r = carray(_lanes(0.0), BLOCK)
-    fast_f = carray(_lanes(False), BLOCK)  # over the speed limit
-    fast_r = carray(_lanes(False), BLOCK)
-    resistance = carray(_lanes(0.0), BLOCK)  # road load (N)
-    force = carray(_lanes(0.0), BLOCK)  # net accelerating force (N)
-    moves = carray(_lanes(False), BLOCK)  # the machines alone beat the road load
+    push_f = lanes()  # the machines' force at the wheels (N)
+    push_r = lanes()
+    fast_f = bool_lanes()  # over the speed limit
+    fast_r = bool_lanes()
+    resistance = lanes()  # road load (N)
+    force = lanes()  # net accelerating force (N)
+    moves = bool_lanes()  # the machines alone beat the road load
 
-    for j in range(BLOCK):
+    for j in range(LANES):
         d = start + (j if j < n else 0)  # padding lanes copy the block's first design
         mass[j] = designs.mass_kg[d]
         radius[j] = designs.wheel_radius_m[d]
@@ -162,7 +145,7 @@ def accel_block(start, designs, maps, accel, out):
         # eq. (4), the envelope at the machine speed (`envelope_torque_nm`), the axle's wheel
         # torque (`axle_capacity_nm`).
         if any_f:
-            for j in range(BLOCK):
+            for j in range(LANES):
                 speed = v / radius[j] * ratio_f[j]
                 x = (0.0 if speed < 0.0 else speed) / top_f[j] * cells
                 cell = _cell(x, top_cell)
@@ -173,7 +156,7 @@ def accel_block(start, designs, maps, accel, out):
                 push_f[j] = cap / radius[j] if driven_f[j] else 0.0
                 fast_f[j] = driven_f[j] & overspeed(speed, top_f[j])
         if any_r:
-            for j in range(BLOCK):
+            for j in range(LANES):
                 speed = v / radius[j] * ratio_r[j]
                 x = (0.0 if speed < 0.0 else speed) / top_r[j] * cells
                 cell = _cell(x, top_cell)
@@ -183,7 +166,7 @@ def accel_block(start, designs, maps, accel, out):
                 cap = machines_r[j] * limit * ratio_r[j] * eta_r[j]
                 push_r[j] = cap / radius[j] if driven_r[j] else 0.0
                 fast_r[j] = driven_r[j] & overspeed(speed, top_r[j])
-        for j in range(BLOCK):
+        for j in range(LANES):
             resistance[j] = road_a[j] + road_b[j] * v + road_c[j] * v * v
             net = -resistance[j]
             net = net + push_f[j] if driven_f[j] else net
@@ -191,7 +174,7 @@ def accel_block(start, designs, maps, accel, out):
             force[j] = net
             moves[j] = net > 0.0
         if any_adhesion:  # `traction_net_force_n`, its cases as selects
-            for j in range(BLOCK):
+            for j in range(LANES):
                 pf, pr, r = push_f[j], push_r[j], resistance[j]
                 best = force[j]
                 cand = (grip_f[j] + pr - r) / lift_f[j]
@@ -202,7 +185,7 @@ def accel_block(start, designs, maps, accel, out):
                 best = min(best, cand) if (pf > 0.0) & (pr > 0.0) else best
                 force[j] = best if adhesion[j] else force[j]
         alive = 0
-        for j in range(BLOCK):
+        for j in range(LANES):
             code = SPEED if fast_f[j] | fast_r[j] else OK
             stalled = (code == OK) & (force[j] <= 0.0)
             code = (ADHESION if moves[j] else TORQUE) if stalled else code

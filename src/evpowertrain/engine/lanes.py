@@ -29,7 +29,7 @@ def stack_array(dtype, length, name):
 
     def typer(typingctx):
         def codegen(context, builder, signature, args):
-            item = context.get_value_type(dtype)
+            item = context.get_data_type(dtype)  # (a bool is a byte in an array)
             data = cgutils.alloca_once(builder, item, size=length)
             array = make_array(array_type)(context, builder)
             intp = context.get_value_type(types.intp)
@@ -54,6 +54,10 @@ def stack_array(dtype, length, name):
 lanes = stack_array(types.float64, LANES, "lanes")
 #: An int64 lane array on the caller's stack (uninitialised).
 int_lanes = stack_array(types.int64, LANES, "int_lanes")
+#: A bool lane array on the caller's stack (uninitialised).
+bool_lanes = stack_array(types.boolean, LANES, "bool_lanes")
+#: A uint64 lane array on the caller's stack (uninitialised), for table indices.
+uint_lanes = stack_array(types.uint64, LANES, "uint_lanes")
 #: A float64 array of a lane per axle: front [0, LANES), rear [LANES, 2 LANES).
 axle_lanes = stack_array(types.float64, 2 * LANES, "axle_lanes")
 #: An int64 array of a lane per axle.
