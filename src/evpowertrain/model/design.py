@@ -177,6 +177,20 @@ class DesignBatch:
         )
 
     @classmethod
+    def concatenate(cls, batches: list[DesignBatch]) -> DesignBatch:
+        """One batch of the designs of `batches`, in their order (any topologies)."""
+        if not batches:
+            raise invalid("batches", "[]", "at least one batch of designs")
+        return cls(
+            drive=np.concatenate([b.drive for b in batches]),
+            machine_kw=np.concatenate([b.machine_kw for b in batches]),
+            gear_ratio=np.concatenate([b.gear_ratio for b in batches]),
+            cells_series=np.concatenate([b.cells_series for b in batches]),
+            cells_parallel=np.concatenate([b.cells_parallel for b in batches]),
+            names=tuple(name for b in batches for name in b.names),
+        )
+
+    @classmethod
     def for_topology(
         cls,
         topo: str | Topology,

@@ -1,11 +1,13 @@
-"""NSGA-II over a sizing problem, with a checkpoint every generation.
+"""NSGA-II over a sizing problem, with a checkpoint every N generations.
 
-`optimise` runs pymoo's NSGA-II generation by generation. After each one it merges the
-generation's feasible designs into the front (the non-dominated set of every feasible design
-evaluated so far, so no good design is lost when the population moves on), records the
-hypervolume, and writes a checkpoint (`checkpoint.write`: data only, checksummed, written to a
-temporary file and renamed over the last one), so a process killed at any moment (even
-SIGKILL) leaves a whole checkpoint at most one generation old. A resumed run sets NSGA-II up as
+`optimise` runs pymoo's NSGA-II generation by generation (a `Run`, which `lockstep` also
+steps several of together). After each one it merges the generation's feasible designs into
+the front (the non-dominated set of every feasible design evaluated so far, so no good design
+is lost when the population moves on), records the hypervolume, and, after every
+`checkpoint_every` generations and after the last, writes a checkpoint (`checkpoint.write`:
+data only, checksummed, written to a temporary file and renamed over the last one), so a
+process killed at any moment (even SIGKILL) leaves a whole checkpoint at most
+`checkpoint_every` generations old. A resumed run sets NSGA-II up as
 a fresh one does, then restores the population, the generation counter, the front and the
 random generator's state from the checkpoint: it continues the same random stream, so its
 front is the uninterrupted run's, bit for bit.
@@ -76,35 +78,110 @@ def optimise(
     seed: int,
     *,
     checkpoint: Path | None = None,
+    checkpoint_every: int = 1,
     resume: bool = False,
     fingerprint: str = "",
     ideal: np.ndarray | None = None,
     nadir: np.ndarray | None = None,
     on_generation: Callable[[Progress], None] | None = None,
 ) -> Result:
-    """Run NSGA-II and return the front. With `resume` and an existing `checkpoint`, carry on
-    from it (its `fingerprint` must match: the same study, topology and case)."""
-    integer = problem.space.integer
-    algorithm = NSGA2(
-        pop_size=population,
-        repair=WholeCells(integer) if integer.any() else None,
-        eliminate_duplicates=True,
+    """Run NSGA-II and return the front. With `checkpoint`, write it after every
+    `checkpoint_every` generations and after the last; with `resume` and an existing
+    `checkpoint`, carry on from it (its `fingerprint` must match: the same study, topology and
+    case)."""
+    run = Run(
+        problem,
+        population,
+        generations,
+        seed,
+        checkpoint=checkpoint,
+        checkpoint_every=checkpoint_every,
+        resume=resume,
+        fingerprint=fingerprint,
+        ideal=ideal,
+        nadir=nadir,
+        on_generation=on_generation,
     )
-    algorithm.setup(problem, termination=get_termination("n_gen", generations), seed=seed)
-    if resume and checkpoint and checkpoint.exists():
-        state = _restore(algorithm, _read(checkpoint, fingerprint, problem, population))
-    else:
-        n = problem.n_var
-        state = RunState(fingerprint, np.zeros((0, n)), np.zeros((0, problem.n_obj)), ideal, nadir)
-    if on_generation and state.history:
-        on_generation(state.history[-1])
-    while algorithm.has_next():
-        algorithm.next()
+    while not run.done:
+        infills = run.ask()
+        run.evaluate(infills)
+        run.tell(infills)
+    return run.result()
+
+
+class Run:
+    """One NSGA-II run stepped from outside, a generation at a time: `ask` for the designs
+    of its next generation, evaluate them (`evaluate`, or with other runs' designs in one
+    engine call: `SizingProblem.supply`), then `tell` the run. `ask`, `evaluate`, `tell` is
+    what pymoo's `Algorithm.next` does; `tell` then merges the front, records the history
+    and writes the checkpoint when one is due (every `checkpoint_every` generations and the
+    last)."""
+
+    def __init__(
+        self,
+        problem: SizingProblem,
+        population: int,
+        generations: int,
+        seed: int,
+        *,
+        checkpoint: Path | None = None,
+        checkpoint_every: int = 1,
+        resume: bool = False,
+        fingerprint: str = "",
+        ideal: np.ndarray | None = None,
+        nadir: np.ndarray | None = None,
+        on_generation: Callable[[Progress], None] | None = None,
+    ):
+        if type(checkpoint_every) is not int or checkpoint_every < 1:
+            raise ValueError(f"checkpoint_every = {checkpoint_every!r}: a whole number >= 1")
+        self.problem = problem
+        self.generations = generations
+        self.checkpoint, self.checkpoint_every = checkpoint, checkpoint_every
+        self.on_generation = on_generation
+        integer = problem.space.integer
+        self.algorithm = NSGA2(
+            pop_size=population,
+            repair=WholeCells(integer) if integer.any() else None,
+            eliminate_duplicates=True,
+        )
+        self.algorithm.setup(
+            problem, termination=get_termination("n_gen", generations), seed=seed
+        )
+        if resume and checkpoint and checkpoint.exists():
+            restored = _read(checkpoint, fingerprint, problem, population)
+            self.state = _restore(self.algorithm, restored)
+        else:
+            n, m = problem.n_var, problem.n_obj
+            self.state = RunState(fingerprint, np.zeros((0, n)), np.zeros((0, m)), ideal, nadir)
+        if on_generation and self.state.history:
+            on_generation(self.state.history[-1])
+
+    @property
+    def done(self) -> bool:
+        """Whether the run has made all its generations."""
+        return not self.algorithm.has_next()
+
+    def ask(self) -> Population:
+        """The designs of the next generation, not yet evaluated."""
+        infills = self.algorithm.ask()
+        if infills is None:  # NSGA-II always asks; an algorithm that does not is not ours
+            raise ValueError("the algorithm asked for no designs to evaluate")
+        return infills
+
+    def evaluate(self, infills: Population) -> None:
+        """Evaluate `infills` as pymoo's evaluator does (counting the evaluations)."""
+        self.algorithm.evaluator.eval(self.problem, infills, algorithm=self.algorithm)
+
+    def tell(self, infills: Population) -> Progress:
+        """Give the run its evaluated `infills`: survival, the front, the history, the
+        checkpoint when due, and `on_generation`. Returns the generation's progress."""
+        algorithm, state = self.algorithm, self.state
+        algorithm.tell(infills=infills)
         _absorb(state, algorithm.off)
         g = int(algorithm.n_iter) - 1
         progress = Progress(
             generation=g,
-            generations=generations,
+            generations=self.generations,
             evaluations=int(algorithm.evaluator.n_eval),
             feasible_share=float(np.mean(_feasible(algorithm.off.get("G")))),
             front_size=len(state.front_f),
@@ -116,19 +193,24 @@ def optimise(
         )
         state.history.append(progress)
         algorithm.off = None  # absorbed; a resumed run makes its own next offspring
-        if checkpoint:
-            saved.write(checkpoint, _checkpoint(state, algorithm))
-        if on_generation:
-            on_generation(progress)
-    return Result(
-        state.front_x,
-        state.front_f,
-        state.history,
-        state.ideal,
-        state.nadir,
-        state.closest_x,
-        state.closest_g,
-    )
+        if self.checkpoint and (g % self.checkpoint_every == 0 or self.done):
+            saved.write(self.checkpoint, _checkpoint(state, algorithm))
+        if self.on_generation:
+            self.on_generation(progress)
+        return progress
+
+    def result(self) -> Result:
+        """The run's front, history and closest infeasible design so far."""
+        state = self.state
+        return Result(
+            state.front_x,
+            state.front_f,
+            state.history,
+            state.ideal,
+            state.nadir,
+            state.closest_x,
+            state.closest_g,
+        )
 
 
 def _absorb(state: RunState, pop) -> None:

@@ -71,6 +71,7 @@ class SizingProblem(Problem):
         self.limits = tuple(limits)
         self.energy_cycle, self.range_cycle, self.follow = energy_cycle, range_cycle, tuple(follow)
         self.constraint_labels = (*FIXED_CONSTRAINTS, *(lb for b in self.limits for lb in b.labels))
+        self._supplied: tuple[np.ndarray, dict[str, np.ndarray]] | None = None
         super().__init__(
             n_var=len(space.variables),
             n_obj=len(self.objectives),
@@ -96,8 +97,18 @@ class SizingProblem(Problem):
             g.extend(b.g(m[b.metric]))
         return np.stack(g, axis=1)
 
+    def supply(self, x: np.ndarray, m: dict[str, np.ndarray]) -> None:
+        """Give the metrics `m` of the designs in rows `x`, computed elsewhere (with other
+        runs' designs in one engine call): the next evaluation uses them if it is of exactly
+        these rows, and computes its own otherwise."""
+        self._supplied = (np.array(x, dtype=float), m)
+
     def _evaluate(self, x, out, *args, **kwargs):
-        m = self.metrics(x)
+        supplied, self._supplied = self._supplied, None
+        if supplied is not None and np.array_equal(supplied[0], x):
+            m = supplied[1]
+        else:
+            m = self.metrics(x)
         out["F"] = self.objective_values(m)
         out["G"] = self.constraint_values(m)
 

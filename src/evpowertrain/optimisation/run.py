@@ -3,7 +3,7 @@ grid (`sweep_topology`), and every payload case x every topology (`run_optimisat
 the rows of the tables a user reads (fronts.csv, hypervolume.csv, sweep_front.csv).
 
 Per case and topology the optimiser checkpoints to `DIR/checkpoints/<case>__<topology>.ckpt`
-when given a folder; `resume=True` carries on from those files, after `check_checkpoints` has
+when given a folder (every `[algorithm] checkpoint_every` generations and after the last); `resume=True` carries on from those files, after `check_checkpoints` has
 found nothing else in that folder. Outputs are written from the
 Pareto sets only, so the report and figures can be made again from the saved CSVs.
 """
@@ -16,6 +16,7 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -24,9 +25,11 @@ from evpowertrain.errors import EvptError
 from evpowertrain.evaluation import evaluate
 from evpowertrain.model.motor_map import MotorMap
 from evpowertrain.model.topology import topology as find_topology
+from evpowertrain.model.vehicle import Vehicle
 from evpowertrain.optimisation import checkpoint as saved
 from evpowertrain.optimisation.design_space import DesignSpace
-from evpowertrain.optimisation.nsga2 import Progress, Result, check_checkpoint, optimise
+from evpowertrain.optimisation.lockstep import run_together
+from evpowertrain.optimisation.nsga2 import Progress, Result, Run, check_checkpoint
 from evpowertrain.optimisation.objectives import METRICS, metric
 from evpowertrain.optimisation.problem import Bound, SizingProblem
 from evpowertrain.optimisation.study import Case, Study
@@ -37,12 +40,18 @@ DESIGN_COLUMNS = ("front_kw", "front_ratio", "rear_kw", "rear_ratio", "battery_k
 
 
 def problem_for(
-    study: Study, case: Case, topo: str, extra: list[Bound] | None = None
+    study: Study,
+    case: Case,
+    topo: str,
+    extra: list[Bound] | None = None,
+    *,
+    vehicle: Vehicle | None = None,
 ) -> SizingProblem:
-    """The pymoo problem of one case and topology of `study` (with `extra` constraints)."""
+    """The pymoo problem of one case and topology of `study` (with `extra` constraints), over
+    `vehicle` if given (the case's vehicle, shared by several problems), else the case's."""
     limits = [Bound(c.metric, c.min, c.max) for c in study.constraints] + list(extra or [])
     return SizingProblem(
-        study.vehicle_for(case),
+        study.vehicle_for(case) if vehicle is None else vehicle,
         study.space(topo),
         study.objectives,
         limits,
@@ -80,7 +89,7 @@ def front_table(study: Study, case: Case, space: DesignSpace, x: np.ndarray) -> 
 def fingerprint(study: Study, case: Case, topo: str) -> str:
     """A digest of everything that shapes one optimisation run (for checkpoint matching): the
     study's settings (objectives, constraints, cycles by name, bounds, battery kind, algorithm,
-    seed, hypervolume scale, every case), the vehicle's contents and its machine maps'
+    seed, hypervolume scale, every case; not the checkpoint interval), the vehicle's contents and its machine maps'
     contents as the engine reads them (a derived in-wheel map included; not the paths of their
     files), each cycle's trace under its role, the case, the topology, and the versions of
     evpowertrain and of the libraries whose code computes the run: pymoo (the algorithm's
@@ -91,7 +100,11 @@ def fingerprint(study: Study, case: Case, topo: str) -> str:
     from evpowertrain._version import __version__
 
     vehicle = study.vehicle_for(case)
-    data = study.model_dump(exclude={"output", "description", "base_dir", "optima", "sweep"})
+    # How often a run checkpoints does not change what it computes: a checkpoint of a run with
+    # one interval resumes under another (its generation is one the run passes through).
+    leave_out = ("output", "description", "base_dir", "optima", "sweep")
+    exclude: dict[str, Any] = {**dict.fromkeys(leave_out, True), "algorithm": {"checkpoint_every"}}
+    data = study.model_dump(exclude=exclude)
     data["vehicle"] = vehicle.model_dump(
         exclude={
             "base_dir": True,
@@ -198,35 +211,59 @@ def optimise_topology(
 ) -> TopologyRun:
     """Run NSGA-II over one `topology` and `case` (a case or its name; None: the study's
     first) of `study`, with the study's algorithm settings unless `population`, `generations`
-    or `seed` is given. Writes nothing unless `out` is given: then it checkpoints every
-    generation to `out/checkpoints/<case>__<topology>.ckpt`, and with `resume` carries on from
-    that file."""
+    or `seed` is given. Writes nothing unless `out` is given: then it checkpoints to
+    `out/checkpoints/<case>__<topology>.ckpt` every `[algorithm] checkpoint_every`
+    generations and after the last, and with `resume` carries on from that file."""
     study = study.with_algorithm(population, generations, seed)
     chosen = _case(study, case)
-    topo = find_topology(topology).name
-    ideal, nadir = hv_scale(study)
-    problem = problem_for(study, chosen, topo)
     if resume and out is not None:
         check_checkpoints(Path(out))
-    result = optimise(
-        problem,
+    run = _start(study, chosen, find_topology(topology).name, out, resume, on_generation)
+    while not run.done:
+        infills = run.ask()
+        run.evaluate(infills)
+        run.tell(infills)
+    return _finished(study, chosen, run)
+
+
+def _start(
+    study: Study,
+    case: Case,
+    topo: str,
+    out: Path | None,
+    resume: bool,
+    on_generation: Callable[[Progress], None] | None,
+    vehicle: Vehicle | None = None,
+) -> Run:
+    """The NSGA-II run of `case` and `topo` set up (or resumed from its checkpoint), over
+    `vehicle` (default: the case's) so that runs of one case can share it."""
+    ideal, nadir = hv_scale(study)
+    return Run(
+        problem_for(study, case, topo, vehicle=vehicle),
         study.algorithm.population,
         study.algorithm.generations,
         study.seed,
-        checkpoint=checkpoint_path(Path(out), chosen, topo) if out is not None else None,
+        checkpoint=checkpoint_path(Path(out), case, topo) if out is not None else None,
+        checkpoint_every=study.algorithm.checkpoint_every,
         resume=resume,
-        fingerprint=fingerprint(study, chosen, topo),
+        fingerprint=fingerprint(study, case, topo),
         ideal=ideal,
         nadir=nadir,
         on_generation=on_generation,
     )
+
+
+def _finished(study: Study, case: Case, run: Run) -> TopologyRun:
+    """The rows a user reads of a finished `run` of `case`."""
+    problem, result = run.problem, run.result()
+    topo = problem.space.topology.name
     history = pd.DataFrame([vars(p) for p in result.history])
     history.insert(0, "topology", topo)
-    history.insert(0, "case", chosen.name)
+    history.insert(0, "case", case.name)
     return TopologyRun(
-        chosen.name,
+        case.name,
         topo,
-        front_table(study, chosen, problem.space, result.x),
+        front_table(study, case, problem.space, result.x),
         history,
         result,
         no_feasible_message(problem, result) if len(result.x) == 0 else "",
@@ -247,7 +284,9 @@ def run_optimisations(
     resume: bool = False,
     on_generation: Callable[[str, str, Progress], None] | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, str]]:
-    """NSGA-II for every case x topology (`optimise_topology`), checkpointing under `out`.
+    """NSGA-II for every case x topology, checkpointing under `out`: the runs step in
+    lockstep (`lockstep.run_together`), the designs of one case's topologies evaluated in one
+    engine call each generation; each run's front is the one `optimise_topology` makes.
     Returns (Pareto sets, hypervolume history, no-feasible messages by "case topology")."""
     if resume:  # refuse a folder of another study before anything runs, not at its turn
         check_checkpoints(out)
@@ -259,13 +298,14 @@ def run_optimisations(
                     problem_for(study, case, topo),
                     study.algorithm.population,
                 )
-    runs: list[TopologyRun] = []
+    started: list[tuple[Case, Run]] = []
     for case in study.cases:
+        vehicle = study.vehicle_for(case)  # one object: the case's runs share engine calls
         for topo in study.topologies:
             report = _per_run(on_generation, case.name, topo)
-            runs.append(
-                optimise_topology(study, topo, case, out=out, resume=resume, on_generation=report)
-            )
+            started.append((case, _start(study, case, topo, out, resume, report, vehicle)))
+    run_together([run for _, run in started])
+    runs = [_finished(study, case, run) for case, run in started]
     return (
         pd.concat([r.pareto for r in runs], ignore_index=True),
         pd.concat([r.history for r in runs], ignore_index=True),
