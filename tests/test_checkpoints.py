@@ -30,18 +30,20 @@ seed = 3
 [algorithm]
 population = 10
 generations = 4
+checkpoint_every = 1
 """
 
 
-def _tiny_study(folder: Path, loss_factor: float = 1.0) -> Path:
-    """A tiny study in `folder` whose vehicle reads its central map from maps/machine.json
-    (the packaged LEAF map, losses x `loss_factor`). Returns the study file."""
+def _tiny_study(folder: Path, loss_factor: float = 1.0, study_text: str = TINY) -> Path:
+    """A tiny study (`study_text`) in `folder` whose vehicle reads its central map from
+    maps/machine.json (the packaged LEAF map, losses x `loss_factor`). Returns the study
+    file."""
     data = resources.files("evpowertrain") / "data"
     write_map(folder, loss_factor)
     text = (data / "leaf_baseline.toml").read_text()
     assert 'map_file = "leaf_em57.json"' in text
     (folder / "car.toml").write_text(text.replace("leaf_em57.json", "maps/machine.json"))
-    (folder / "s.toml").write_text(TINY)
+    (folder / "s.toml").write_text(study_text)
     return folder / "s.toml"
 
 
@@ -127,7 +129,7 @@ def test_a_run_cut_short_and_resumed_writes_the_uninterrupted_bytes(finished, tm
     class Killed(Exception):
         pass
 
-    def stop(case, topo, progress):  # the second run, half-way: the first one is complete
+    def stop(case, topo, progress):  # half-way, in the second run's turn (in lockstep)
         if topo == "IWM-SA" and progress.generation == 2:
             raise Killed
 
@@ -137,6 +139,96 @@ def test_a_run_cut_short_and_resumed_writes_the_uninterrupted_bytes(finished, tm
     assert run(["optimise", str(study_file), "--out", str(cut), "--resume"]) == 0
     for name in ("fronts.csv", "hypervolume.csv"):
         assert filecmp.cmp(whole / name, cut / name, shallow=False), name
+
+
+def _every(n: int, generations: int = 7) -> str:
+    return TINY.replace("generations = 4", f"generations = {generations}").replace(
+        "checkpoint_every = 1", f"checkpoint_every = {n}"
+    )
+
+
+def _header_generation(path: Path) -> int:
+    return json.loads(path.read_bytes().split(b"\n", 1)[0])["generation"]
+
+
+def test_checkpoints_every_n_generations_and_after_the_last(tmp_path):
+    study = load_study(_tiny_study(tmp_path, study_text=_every(3)))
+    seen = {}
+
+    def watch(case, topo, progress):  # the checkpoint on disk as each generation ends
+        path = tmp_path / "out" / "checkpoints" / f"unladen__{topo}.ckpt"
+        seen[(topo, progress.generation)] = _header_generation(path) if path.exists() else None
+
+    run_optimisations(study, tmp_path / "out", on_generation=watch)
+    for topo in ("SM-SA", "IWM-SA"):  # written after generations 3, 6 and 7 (the last)
+        assert [seen[(topo, g)] for g in range(1, 8)] == [None, None, 3, 3, 3, 6, 7]
+
+
+@pytest.mark.parametrize(
+    ("every", "killed_in", "left"),
+    [(3, ("IWM-SA", 5), [3, 3]), (3, ("SM-SA", 6), [3, 6]), (50, ("IWM-SA", 5), [])],
+)
+def test_a_run_killed_between_checkpoints_resumes_to_the_uninterrupted_bytes(
+    tmp_path, every, killed_in, left
+):
+    """Interval 3 of 7 generations: killed in generation 5, after the checkpoints of
+    generation 3, the resumed runs make generations 4 and 5 again and end in the very files
+    of the uninterrupted run, and of a run checkpointing every generation (the interval
+    changes nothing a run computes). Killed between the two runs' checkpoints of generation
+    6, the runs resume 3 generations apart and still end in those files. Interval 50: only
+    the last generation is checkpointed, so the kill loses it all and the runs start again."""
+    whole_file = _tiny_study(tmp_path / "whole", study_text=_every(every))
+    every_one = _tiny_study(tmp_path / "one", study_text=_every(1))
+    cut_file = _tiny_study(tmp_path / "cut", study_text=_every(every))
+    for study_file in (whole_file, every_one):
+        assert run(["optimise", str(study_file), "--out", str(study_file.parent / "out")]) == 0
+
+    class Killed(Exception):
+        pass
+
+    def stop(case, topo, progress):
+        if (topo, progress.generation) == killed_in:
+            raise Killed
+
+    cut = cut_file.parent / "out"
+    with pytest.raises(Killed):
+        run_optimisations(load_study(cut_file), cut, on_generation=stop)
+    written = sorted((cut / "checkpoints").glob("*.ckpt"))  # IWM-SA's, then SM-SA's
+    assert [_header_generation(p) for p in written] == left
+    assert run(["optimise", str(cut_file), "--out", str(cut), "--resume"]) == 0
+    checkpoints = [f"checkpoints/unladen__{topo}.ckpt" for topo in ("SM-SA", "IWM-SA")]
+    for name in ("fronts.csv", "hypervolume.csv", *checkpoints):
+        for done in (whole_file.parent / "out", every_one.parent / "out"):
+            assert filecmp.cmp(done / name, cut / name, shallow=False), (name, done)
+
+
+def test_a_run_resumes_under_another_checkpoint_interval(tmp_path):
+    """The interval is not in the run's fingerprint: checkpoints of a run every 2 generations,
+    killed after generation 5, resume every 3 and end in the uninterrupted run's files."""
+    whole = _tiny_study(tmp_path / "whole", study_text=_every(2))
+    assert run(["optimise", str(whole), "--out", str(tmp_path / "whole" / "out")]) == 0
+    cut_file = _tiny_study(tmp_path / "cut", study_text=_every(2))
+
+    class Killed(Exception):
+        pass
+
+    def stop(case, topo, progress):
+        if topo == "IWM-SA" and progress.generation == 5:
+            raise Killed
+
+    with pytest.raises(Killed):
+        run_optimisations(load_study(cut_file), tmp_path / "cut" / "out", on_generation=stop)
+    cut_file.write_text(_every(3))
+    resumed = load_study(cut_file)
+    assert resumed.algorithm.checkpoint_every == 3
+    assert fingerprint(resumed, resumed.cases[0], "SM-SA") == fingerprint(
+        load_study(whole), resumed.cases[0], "SM-SA"
+    )
+    assert run(["optimise", str(cut_file), "--out", str(tmp_path / "cut" / "out"), "--resume"]) == 0
+    for name in ("fronts.csv", "hypervolume.csv"):
+        assert filecmp.cmp(
+            tmp_path / "whole" / "out" / name, tmp_path / "cut" / "out" / name, shallow=False
+        )
 
 
 def test_resume_refuses_a_checkpoint_after_the_map_file_changed(finished, tmp_path, capsys):

@@ -103,6 +103,22 @@ def test_on_bound_names_the_variables_at_a_bound():
         (HEAD + "[[constraints]]\nmetric = 'range'\n", "constraint on 'range' needs min or max"),
         (HEAD + "[[constraints]]\nmetric = 'speed'\nmax = 3\n", "metric 'speed' is not recognised"),
         (HEAD + "[algorithm]\npopulation = 0\n", "algorithm.population = 0 is not allowed"),
+        (
+            HEAD + "[algorithm]\ncheckpoint_every = 0\n",
+            "algorithm.checkpoint_every = 0 is not allowed: Input should be greater than or equal",
+        ),
+        (
+            HEAD + "[algorithm]\ncheckpoint_every = 2.5\n",
+            "algorithm.checkpoint_every = 2.5 is not allowed: a whole number",
+        ),
+        (
+            HEAD + "[algorithm]\ncheckpoint_every = '5'\n",
+            "algorithm.checkpoint_every = '5' is not allowed: a whole number",
+        ),
+        (
+            HEAD + "[algorithm]\ncheckpoint_every = true\n",
+            "algorithm.checkpoint_every = true is not allowed: a whole number",
+        ),
         (HEAD + "[[cases]]\nname = 'a'\n[[cases]]\nname = 'a'\n", "repeat a name"),
         (HEAD + "[sweep]\ntopologies = ['IWM-SA']\n", "sweep.topologies: 'IWM-SA' is not in"),
         (HEAD + "[hypervolume]\nideal = { cost = 1 }\n", "'cost' is not one of the objectives"),

@@ -144,9 +144,7 @@ class Run:
             repair=WholeCells(integer) if integer.any() else None,
             eliminate_duplicates=True,
         )
-        self.algorithm.setup(
-            problem, termination=get_termination("n_gen", generations), seed=seed
-        )
+        self.algorithm.setup(problem, termination=get_termination("n_gen", generations), seed=seed)
         if resume and checkpoint and checkpoint.exists():
             restored = _read(checkpoint, fingerprint, problem, population)
             self.state = _restore(self.algorithm, restored)

@@ -3,8 +3,9 @@ grid (`sweep_topology`), and every payload case x every topology (`run_optimisat
 the rows of the tables a user reads (fronts.csv, hypervolume.csv, sweep_front.csv).
 
 Per case and topology the optimiser checkpoints to `DIR/checkpoints/<case>__<topology>.ckpt`
-when given a folder (every `[algorithm] checkpoint_every` generations and after the last); `resume=True` carries on from those files, after `check_checkpoints` has
-found nothing else in that folder. Outputs are written from the
+when given a folder (every `[algorithm] checkpoint_every` generations and after the last);
+`resume=True` carries on from those files, after `check_checkpoints` has found nothing else
+in that folder. Outputs are written from the
 Pareto sets only, so the report and figures can be made again from the saved CSVs.
 """
 
@@ -88,9 +89,9 @@ def front_table(study: Study, case: Case, space: DesignSpace, x: np.ndarray) -> 
 
 def fingerprint(study: Study, case: Case, topo: str) -> str:
     """A digest of everything that shapes one optimisation run (for checkpoint matching): the
-    study's settings (objectives, constraints, cycles by name, bounds, battery kind, algorithm,
-    seed, hypervolume scale, every case; not the checkpoint interval), the vehicle's contents and its machine maps'
-    contents as the engine reads them (a derived in-wheel map included; not the paths of their
+    study's settings (objectives, constraints, cycles by name, bounds, battery kind, algorithm
+    but its checkpoint interval, seed, hypervolume scale, every case), the vehicle's contents
+    and its machine maps' contents as the engine reads them (a derived in-wheel map included; not the paths of their
     files), each cycle's trace under its role, the case, the topology, and the versions of
     evpowertrain and of the libraries whose code computes the run: pymoo (the algorithm's
     operators), numpy (the random generator's draws) and numba (the compiled engine)."""
