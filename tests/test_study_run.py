@@ -59,7 +59,7 @@ def study_run(tmp_path_factory):
 
 def test_the_command_line_sets_the_algorithm_and_seed(study_run):
     saved = json.loads((study_run / "out" / "study.json").read_text())
-    assert saved["algorithm"] == {"population": 16, "generations": 4}
+    assert saved["algorithm"] == {"population": 16, "generations": 4, "checkpoint_every": 10}
     assert saved["seed"] == 2
 
 
