@@ -93,7 +93,7 @@ class Algorithm(_Model):
     """NSGA-II settings (pymoo), and how often each run writes its checkpoint: after every
     `checkpoint_every` generations and after the last (1: every generation). A kill loses at
     most that many generations of each run. The default, 10, makes the checkpoints of the
-    paper study (8 runs x 150 generations, ~9 ms a write) about 1 s instead of 10 s, for at
+    paper study (8 runs x 150 generations, 9-16 ms a write) 1-2 s instead of 10-19 s, for at
     most 10 generations of each run (a fifteenth of the paper study's optimisation) to do
     again."""
 
