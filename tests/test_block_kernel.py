@@ -4,6 +4,8 @@ the same results on random designs of every topology, every packaged cycle and e
 not fill their blocks; and its inner loops in the CPU's vector units."""
 
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -194,3 +196,30 @@ def test_block_kernel_loops_run_in_vector_instructions(leaf):
     # operations; the reference, one design at a time, has next to none.
     assert block >= 300, block
     assert block >= 10 * max(reference, 1), (block, reference)
+
+
+SIMULATE_TWICE = """
+import sys
+from evpowertrain import cli
+from evpowertrain.engine import accel_block, block_kernel, cycle_kernel
+sys.argv = ["evpt", "simulate", "--topology", "DM-DA", "--json"]
+try:
+    cli.main()
+except SystemExit:
+    pass
+kernels = (block_kernel.simulate_blocks, accel_block.accel_blocks, cycle_kernel.simulate_batch)
+print("misses", sum(sum(k.stats.cache_misses.values()) for k in kernels), file=sys.stderr)
+"""
+
+
+def test_a_second_evpt_simulate_compiles_nothing():
+    # The first run may compile (and writes numba's cache: cache=True); the second loads the
+    # block kernels and the reference (the trace's) from it.
+    runs = [
+        subprocess.run(
+            [sys.executable, "-c", SIMULATE_TWICE], capture_output=True, text=True, check=True
+        )
+        for _ in range(2)
+    ]
+    assert '"feasible"' in runs[1].stdout
+    assert runs[1].stderr.split()[-2:] == ["misses", "0"], runs[1].stderr

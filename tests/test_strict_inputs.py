@@ -42,7 +42,7 @@ def _one_line(call, *words):
         ("drag_coefficient = 0.32", "drag_coefficient = true", ["body.drag_coefficient = true"]),
         ("cells_series = 96", "cells_series = true", ["cells_series = true", "whole number"]),
         ("kerb_mass_kg = 1521.0", 'kerb_mass_kg = "1521"', ["kerb_mass_kg = '1521'", "string"]),
-        ("torque_split_steps = 5", "torque_split_steps = 5.0", ["= 5.0", "whole number"]),
+        ("torque_split_steps = 3", "torque_split_steps = 3.0", ["= 3.0", "whole number"]),
     ],
 )
 def test_vehicle_values_are_not_coerced(tmp_path, old, new, words):

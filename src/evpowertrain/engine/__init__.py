@@ -2,7 +2,9 @@
 
 `run_cycle(inputs, cycle)` is a pure function of arrays: `EngineInputs` holds only numpy arrays
 and numbers (picklable, no global state), so a population, a sweep chunk or a Dask task can hand
-it any number of designs. Designs run in parallel over the machine's cores.
+it any number of designs. Blocks of designs run side by side in the CPU's vector units, and
+blocks in parallel over the machine's cores; each kernel keeps its one-design-at-a-time form as
+the reference (`kernel="reference"`), which the tests hold the block kernels to.
 
 One concept a module:
 
@@ -10,9 +12,13 @@ One concept a module:
 - `inputs`: `EngineInputs`, every input declared once with the kernel record it goes to;
 - `records`: the kernels' records (numba-compatible NamedTuples), and the one place they are
   built, by field name;
-- `cycle_kernel`: the cycle simulation, eq. (1)-(21) and (8)-(13), step by step;
+- `lanes`: small arrays on the stack, a lane per design of a block;
+- `cycle_kernel`: the cycle simulation, eq. (1)-(21) and (8)-(13), one design step by step (the
+  reference, and the per-step trace);
+- `block_kernel`: the same, a block of designs at a time (the default);
 - `cycle`: `run_cycle`, `trace_cycle` and their result `CycleRun`;
-- `accel`: the 0-100 km/h run, eq. (27)-(30).
+- `accel`: the 0-100 km/h run, eq. (27)-(30), one design at a time (the reference);
+- `accel_block`: the same, a block of designs at a time (the default).
 """
 
 from evpowertrain.engine.accel import accel_time

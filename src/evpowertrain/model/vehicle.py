@@ -256,8 +256,8 @@ class SimulationSettings(_Model):
     # braking torque and the friction brakes take the rest, as real cars blend them in to
     # stop; 0 (the paper) regenerates fully down to standstill.
     regen_full_speed_kmh: Annotated[float, Field(ge=0, le=200)] = 0.0
-    torque_split_steps: Annotated[int, Field(ge=2, le=1001)] = 5
-    torque_split_refine: Annotated[int, Field(ge=0, le=100)] = 6
+    torque_split_steps: Annotated[int, Field(ge=2, le=1001)] = 3
+    torque_split_refine: Annotated[int, Field(ge=0, le=100)] = 2
     accel_target_kmh: Positive = 100.0
     accel_steps: Annotated[int, Field(ge=10, le=100_000)] = 400
 
