@@ -124,6 +124,8 @@ def evaluate(
     designs: Design | Sequence[Design] | DesignBatch,
     cycle: str | Cycle = "cadc",
     range_cycle: str | Cycle = "nedc",
+    *,
+    reasons: bool = True,
 ) -> pd.DataFrame:
     """One row per design: design variables, mass, cost, energy over `cycle`, range over
     `range_cycle`, 0-100 km/h time and feasibility with its reason.
@@ -135,6 +137,12 @@ def evaluate(
     usable energy (`battery.usable_soc_min..max`) over the range cycle's energy per km, in
     column `range_<cycle name>_km` (`range_nedc_km` by default); infinite where the range
     cycle returns energy (downhill).
+
+    `infeasible_reason` says why each infeasible design failed (what, where, by how much; ''
+    for a feasible one). With `reasons=False` the column is left out, not left empty, so that
+    code reading it fails loudly instead of taking every design for one without a reason: the
+    rest of the table is the same, and it saves formatting a string per infeasible design
+    where no one reads them (a search, a benchmark).
     """
     batch = as_batch(designs)
     cycle, range_cycle = as_cycle(cycle), as_cycle(range_cycle)
@@ -142,7 +150,9 @@ def evaluate(
     main = engine.run_cycle(inputs, cycle)
     ranged = main if range_cycle is cycle else engine.run_cycle(inputs, range_cycle)
     accel_s, accel_status, reached = engine.accel_time(inputs)
-    return metrics_table(vehicle, batch, inputs, main, ranged, accel_s, accel_status, reached)
+    return metrics_table(
+        vehicle, batch, inputs, main, ranged, accel_s, accel_status, reached, reasons=reasons
+    )
 
 
 def energy_kwh_per_100km(run: engine.CycleRun, column: str = "cells_j") -> np.ndarray:
@@ -169,8 +179,10 @@ def range_km(usable_kwh: np.ndarray, run: engine.CycleRun) -> np.ndarray:
     return np.where(run.status == engine.OK, distance, np.nan)
 
 
-def metrics_table(vehicle, batch, inputs, main, ranged, accel_s, accel_status, reached):
-    """Assemble the tidy result table from engine runs (see `evaluate`)."""
+def metrics_table(
+    vehicle, batch, inputs, main, ranged, accel_s, accel_status, reached, reasons: bool = True
+):
+    """Assemble the tidy result table from engine runs (see `evaluate`; `reasons` as there)."""
     table = batch.table()
     table["mass_kg"] = sizing.vehicle_mass_kg(batch, vehicle)
     table["test_mass_kg"] = inputs.mass_kg
@@ -190,70 +202,132 @@ def metrics_table(vehicle, batch, inputs, main, ranged, accel_s, accel_status, r
     table["accel_0_100_s"] = accel_s
     table["feasible"] = ok & range_ok & (accel_status == engine.OK)
     table["violation"] = np.maximum(main.column("violation"), ranged.column("violation"))
-    reasons = [""] * len(batch)
-    for i in np.flatnonzero(~table["feasible"].to_numpy()).tolist():
-        parts = (
-            failure_reason(main, i),
-            failure_reason(ranged, i) if ranged is not main else "",
-            accel_reason(accel_status[i], reached[i], vehicle),
-        )
-        reasons[i] = "; ".join(r for r in parts if r)
-    table["infeasible_reason"] = reasons
+    if reasons:
+        table["infeasible_reason"] = infeasible_reasons(
+            vehicle, main, ranged, accel_status, reached, ~table["feasible"].to_numpy()
+        ).tolist()
     return table
+
+
+def infeasible_reasons(vehicle, main, ranged, accel_status, reached, infeasible) -> np.ndarray:
+    """The `infeasible_reason` column: for each design where `infeasible` is true, why (the
+    main cycle's failure, the range cycle's, the 0-100 km/h run's, joined by '; '); '' for the
+    rest."""
+    reasons = np.full(infeasible.size, "", dtype=object)
+    rows = np.flatnonzero(infeasible)
+    if rows.size:
+        reasons[rows] = join_reasons(
+            failure_reasons(main, rows),
+            failure_reasons(ranged, rows)
+            if ranged is not main
+            else np.full(rows.size, "", dtype=object),
+            accel_reasons(accel_status[rows], reached[rows], vehicle),
+        )
+    return reasons
+
+
+# What each failure code says, %-formatted with (value, limit) in the units shown, then the
+# place: " in the step t = ... of <cycle>". One table for the batch and the one-design paths.
+_FAILURE_TEXT = {
+    engine.TORQUE: "machine torque %.1f N m needed, above its limit %.1f N m, ",
+    engine.AXLES_TORQUE: "wheel torque %.0f N m needed, above the %.0f N m both axles give, ",
+    engine.ADHESION: (
+        "tractive force %.0f N needed, above the %.0f N the driven axles can transmit "
+        "(tyre adhesion), "
+    ),
+    engine.SPEED: "machine speed %.0f rpm, above its limit %.0f rpm, ",
+    engine.BATTERY_POWER: (
+        "battery power %.1f kW needed, above the %.1f kW the pack can give "
+        "(eq. 13 has no real root), "
+    ),
+    engine.DEPLETED: "battery empty (state of charge below 0) ",
+    engine.OVERCHARGED: "battery overcharged (state of charge above 1) ",
+}
+# The recorded value and limit in the units of the text (rpm, kW): a factor per code.
+_FAILURE_SCALE = {engine.SPEED: RPM_PER_RAD_S, engine.BATTERY_POWER: 1e-3}
+
+
+def _failure_place(cycle: Cycle, k: int) -> str:
+    """Where a design failed: the step k of the cycle, its times and speeds."""
+    t0, t1 = (float(t) for t in cycle.time_s[k : k + 2])
+    v0, v1 = (float(v) * KMH_PER_MPS for v in cycle.speed_mps[k : k + 2])
+    return f"in the step t = {t0:g}-{t1:g} s ({v0:.1f}-{v1:.1f} km/h) of {cycle.name}"
+
+
+def failure_reasons(run: engine.CycleRun, rows: np.ndarray) -> np.ndarray:
+    """Why each design of `rows` (indices into the run) failed the cycle: what, where and by
+    how much, as an object array of strings ('' for a design that did not fail).
+
+    Built per failure code and per failing step, not per design: the place of a step is
+    formatted once for all the designs that failed there, and each code's text in one pass
+    over its designs' (value, limit) pairs."""
+    rows = np.asarray(rows, dtype=np.int64)
+    out = np.full(rows.size, "", dtype=object)
+    codes = run.status[rows]
+    for code in np.unique(codes).tolist():
+        if code == engine.OK:
+            continue
+        sel = np.flatnonzero(codes == code)
+        designs = rows[sel]
+        steps, at = np.unique(run.fail_step[designs], return_inverse=True)
+        places = np.array([_failure_place(run.cycle, k) for k in steps.tolist()], dtype=object)
+        text = _FAILURE_TEXT[code]
+        if "%" in text:
+            scale = _FAILURE_SCALE.get(code, 1.0)
+            value = run.values[designs, engine.FAIL_VALUE] * scale
+            limit = run.values[designs, engine.FAIL_LIMIT] * scale
+            what = np.array(
+                [text % pair for pair in zip(value.tolist(), limit.tolist(), strict=True)],
+                dtype=object,
+            )
+        else:
+            what = np.full(sel.size, text, dtype=object)
+        out[sel] = what + places[at]
+    return out
 
 
 def failure_reason(run: engine.CycleRun, i: int) -> str:
     """Why design i failed the cycle: what, where and by how much; '' when it did not."""
-    code = int(run.status[i])
-    if code == engine.OK:
-        return ""
-    k = int(run.fail_step[i])
-    t0, t1 = (float(t) for t in run.cycle.time_s[k : k + 2])
-    v0, v1 = (float(v) * KMH_PER_MPS for v in run.cycle.speed_mps[k : k + 2])
-    value = float(run.values[i, engine.FAIL_VALUE])
-    limit = float(run.values[i, engine.FAIL_LIMIT])
-    where = f"in the step t = {t0:g}-{t1:g} s ({v0:.1f}-{v1:.1f} km/h) of {run.cycle.name}"
-    if code == engine.TORQUE:
-        return f"machine torque {value:.1f} N m needed, above its limit {limit:.1f} N m, {where}"
-    if code == engine.AXLES_TORQUE:
-        return (
-            f"wheel torque {value:.0f} N m needed, above the {limit:.0f} N m both axles "
-            f"give, {where}"
-        )
-    if code == engine.ADHESION:
-        return (
-            f"tractive force {value:.0f} N needed, above the {limit:.0f} N the driven axles "
-            f"can transmit (tyre adhesion), {where}"
-        )
-    if code == engine.SPEED:
-        return (
-            f"machine speed {value * RPM_PER_RAD_S:.0f} rpm, above its limit "
-            f"{limit * RPM_PER_RAD_S:.0f} rpm, {where}"
-        )
-    if code == engine.BATTERY_POWER:
-        return (
-            f"battery power {value / 1000:.1f} kW needed, above the {limit / 1000:.1f} kW "
-            f"the pack can give (eq. 13 has no real root), {where}"
-        )
-    if code == engine.DEPLETED:
-        return f"battery empty (state of charge below 0) {where}"
-    return f"battery overcharged (state of charge above 1) {where}"
+    return str(failure_reasons(run, np.array([i]))[0])
+
+
+def accel_reasons(codes: np.ndarray, reached_mps: np.ndarray, vehicle: Vehicle) -> np.ndarray:
+    """`accel_reason` for many designs at once (an object array of strings)."""
+    out = np.full(codes.size, "", dtype=object)
+    for code in np.unique(codes).tolist():
+        sel = np.flatnonzero(codes == code)
+        if code in _ACCEL_TEXT:
+            out[sel] = [accel_reason(code, v, vehicle) for v in reached_mps[sel].tolist()]
+    return out
+
+
+_ACCEL_TEXT = {
+    engine.SPEED: "a machine reaches its speed limit",
+    engine.TORQUE: "tractive force falls to the road load",
+    engine.ADHESION: "the force the tyres transmit (adhesion) falls to the road load",
+}
 
 
 def accel_reason(code: int, reached_mps: float, vehicle: Vehicle) -> str:
     """Why the 0-100 km/h run could not finish; '' when it did."""
+    if code not in _ACCEL_TEXT:
+        return ""
     target = vehicle.simulation.accel_target_kmh
-    at = f"{reached_mps * KMH_PER_MPS:.1f} km/h"
-    if code == engine.SPEED:
-        return f"cannot reach {target:g} km/h: a machine reaches its speed limit at {at}"
-    if code == engine.TORQUE:
-        return f"cannot reach {target:g} km/h: tractive force falls to the road load at {at}"
-    if code == engine.ADHESION:
-        return (
-            f"cannot reach {target:g} km/h: the force the tyres transmit (adhesion) falls to "
-            f"the road load at {at}"
-        )
-    return ""
+    return (
+        f"cannot reach {target:g} km/h: {_ACCEL_TEXT[code]} at {reached_mps * KMH_PER_MPS:.1f} km/h"
+    )
+
+
+def join_reasons(*parts: np.ndarray) -> np.ndarray:
+    """The non-empty reasons of each design joined by '; ' (object arrays of equal length)."""
+    out = np.full(parts[0].size, "", dtype=object)
+    for part in parts:
+        have_out, have_part = out != "", part != ""
+        both = have_out & have_part
+        out[both] = out[both] + "; " + part[both]
+        only = have_part & ~have_out
+        out[only] = part[only]
+    return out
 
 
 @dataclass(frozen=True)
