@@ -2,7 +2,8 @@
 
     python benchmarks/compare.py /path/to/old/tree [--rounds 5] [--designs 2000] [--seconds 3]
 
-Each tree's own `benchmarks/throughput.py --json --no-fastsim` runs in a subprocess with that
+Each tree's own `benchmarks/throughput.py --json --no-fastsim` (with `--no-sweep` where the
+tree's benchmark has it: the headline figures only) runs in a subprocess with that
 tree's Python (`OLD/.venv/bin/python` unless `--old-python` says otherwise; this one's is the
 running interpreter), so each benchmark imports its own tree's modules. The two alternate,
 old-new then new-old (so that neither always runs first), for `--rounds` rounds; the table
@@ -44,6 +45,8 @@ def run_tree(
     if threads:
         env["NUMBA_NUM_THREADS"] = str(threads)
     args = ["--json", "--no-fastsim", "--designs", str(designs), "--seconds", str(seconds)]
+    if "--no-sweep" in script.read_text():  # a tree whose benchmark also sweeps batch sizes
+        args.append("--no-sweep")
     done = subprocess.run(
         [python, str(script), *args], capture_output=True, text=True, cwd=tree, env=env
     )

@@ -1,29 +1,55 @@
-"""Throughput of the batch evaluator, beside FASTSim 3.1 in the same run.
+"""Throughput of the batch evaluator: both cycle kernels, one and two threads, over batch
+sizes, beside FASTSim 3.1 in the same run.
 
-    python benchmarks/throughput.py [--designs 2000] [--seconds 3] [--json]
+    python benchmarks/throughput.py [--designs 2000] [--batch-sizes 64,256,1000,4000,16000,100000]
+        [--threads 1,2] [--seconds 1] [--json] [--figure PATH] [--no-fastsim]
 
-Design evaluations per second: for each preset topology, a batch of `--designs` designs
-(machine power, gear ratio and battery drawn around the case study, fixed seed) is handed to
-`evpowertrain.evaluation` with the packaged LEAF vehicle; one evaluation is CADC + NEDC + the
-0-100 km/h run + mass, cost and the result table, exactly what an optimiser gets. Batches
-repeat until `--seconds` have passed; the first (compiling) call is not timed.
+A design evaluation is CADC + NEDC + the 0-100 km/h run of one design of the packaged LEAF
+(machine power, gear ratio and battery drawn around the case study, fixed seed; see
+`design_batch`), the first (compiling) call untimed. It is measured two ways:
 
-Vehicle-cycle steps per second: the SM-SA batch over UDDS through the engine alone
-(`engine.run_cycle`), counting the cycle's time points per design as FASTSim counts them, on
-all cores and on one thread. FASTSim (`pip install fastsim==3.1.0`, or the `bench` extra)
-simulates its packaged 2016 Nissan Leaf over UDDS in the same process; see fastsim_udds.py.
-FASTSim runs one vehicle on one thread, so `ratio_one_thread_to_fastsim` is the
-like-for-like figure and `ratio_to_fastsim` what a user of this machine gets. On Linux,
-`cpu_steal_share` is the share of CPU time the hypervisor took away during the run: on a
-shared virtual machine the figures are only comparable between runs with little steal.
+* as the optimiser gets it, `optimisation.objectives.metrics` (the engine and array
+  arithmetic only, no table, no strings), for every topology, both cycle kernels ("block",
+  the default, and "reference", the per-design kernel), each thread count of `--threads` and
+  each batch size of `--batch-sizes` plus `--designs`: `sweep`;
+* as `evaluate`'s result table (with its failure reasons), at `--designs` only: `table`.
+
+The kernel is chosen by wrapping `engine.run_cycle` for the duration of a call (neither
+`metrics` nor `evaluate` takes a kernel); the wrapper also times each CADC call, which gives
+`ns_per_step_cadc`, the cycle kernel alone (`engine.run_cycle` on CADC) in ns per design per
+CADC step (3143 steps). The two kernels' calls alternate at each point, until each has run
+`--seconds` (at least one call), so that both see the same machine; `ratios` is block over
+reference in evaluations/s at each point.
+
+`acceptance` collects issue 11's targets at the `--designs` batch: the SM-SA and DM-DA
+block/reference ratios at two threads, their evaluations/s (the table, as the targets were set)
+and SM-SA's ns per CADC step on one thread, each with its target and whether it is met.
+
+Legacy keys, as before: `designs_per_s` (the table with the default kernel, all threads, at
+`--designs`), `steps_per_s` and `steps_per_s_one_thread` (the SM-SA batch over UDDS through
+`engine.run_cycle`, counting the cycle's time points per design as FASTSim counts them). FASTSim
+(`pip install fastsim==3.1.0`, or the `bench` extra) simulates its packaged 2016 Nissan Leaf
+over UDDS in the same process, first (see fastsim_udds.py); it runs one vehicle on one thread,
+so `ratio_one_thread_to_fastsim` is the like-for-like figure. `cpu` gives the processor's model
+and its SIMD flags from /proc/cpuinfo, and `cpu_steal_share` the share of CPU time the
+hypervisor took away during the run (from /proc/stat): on a shared virtual machine the figures
+are only comparable between runs with little steal. `--figure` draws the sweep
+(plot_throughput.py, which also redraws it from a saved `--json` output).
+
+The default sweep takes about 15-20 minutes on the project's 2-core machine while both kernels
+are the reference one (a DM-DA call on 100,000 designs takes about a minute on one thread);
+`--batch-sizes` and `--seconds` shorten it.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import functools
 import json
 import os
 import platform
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -35,6 +61,7 @@ import evpowertrain as evpt
 from evpowertrain import engine
 from evpowertrain.evaluation import engine_inputs
 from evpowertrain.model.design import DesignBatch
+from evpowertrain.optimisation import objectives
 
 sys.path.insert(0, str(Path(__file__).parent))
 
@@ -60,6 +87,39 @@ def design_batch(vehicle, preset: str, n: int, seed: int = 1) -> DesignBatch:
     )
 
 
+DEFAULT_BATCH_SIZES = (64, 256, 1000, 4000, 16000, 100_000)
+KERNELS = ("block", "reference")
+# CPU flags that say which vector instructions the cores have (x86; others report none).
+SIMD_FLAGS = (
+    "sse2",
+    "sse4_1",
+    "sse4_2",
+    "avx",
+    "avx2",
+    "fma",
+    "f16c",
+    "avx512f",
+    "avx512dq",
+    "avx512cd",
+    "avx512bw",
+    "avx512vl",
+    "avx512ifma",
+    "avx512vbmi",
+    "avx512_vnni",
+    "avx512_bf16",
+    "avx512_fp16",
+    "amx_tile",
+)
+# Issue 11's acceptance targets: (key, comparison, target).
+TARGETS = (
+    ("sm_sa_ratio_2t", ">=", 4.0),
+    ("dm_da_ratio_2t", ">=", 5.0),
+    ("sm_sa_evals_per_s", ">=", 20_000.0),
+    ("dm_da_evals_per_s", ">=", 6_000.0),
+    ("sm_sa_ns_per_step_1t_cadc", "<=", 15.0),
+)
+
+
 def timed(call, min_seconds: float) -> tuple[int, float]:
     """Call repeatedly (after one untimed warm-up) for at least min_seconds: (calls, seconds)."""
     call()
@@ -70,6 +130,75 @@ def timed(call, min_seconds: float) -> tuple[int, float]:
         seconds = time.perf_counter() - start
         if calls >= 3 and seconds >= min_seconds:
             return calls, seconds
+
+
+class KernelChoice:
+    """`engine.run_cycle` with a chosen kernel while `use(kernel)` is open, for code that calls
+    it without one (`objectives.metrics`, `evaluate`); counts the calls and times those over
+    `timed_cycle` (seconds and design-steps)."""
+
+    def __init__(self, timed_cycle):
+        self.original = engine.run_cycle
+        self.timed_cycle = timed_cycle
+        self.calls = 0
+        self.cycle_seconds = 0.0
+        self.cycle_design_steps = 0
+
+    @contextlib.contextmanager
+    def use(self, chosen: str):
+        original = self.original
+
+        @functools.wraps(original)
+        def run_cycle(inputs, cycle, kernel=None):
+            if kernel is not None and kernel != chosen:
+                raise RuntimeError(f"asked for kernel {kernel!r} while measuring {chosen!r}")
+            self.calls += 1
+            if cycle is not self.timed_cycle:
+                return original(inputs, cycle, kernel=chosen)
+            start = time.perf_counter()
+            run = original(inputs, cycle, kernel=chosen)
+            self.cycle_seconds += time.perf_counter() - start
+            self.cycle_design_steps += len(inputs) * (cycle.time_s.size - 1)
+            return run
+
+        engine.run_cycle = run_cycle
+        try:
+            yield
+        finally:
+            engine.run_cycle = original
+
+    def take(self) -> tuple[int, float, int]:
+        """(calls, CADC seconds, CADC design-steps) since the last take, and reset them."""
+        out = (self.calls, self.cycle_seconds, self.cycle_design_steps)
+        self.calls, self.cycle_seconds, self.cycle_design_steps = 0, 0.0, 0
+        return out
+
+
+def side_by_side(call, choice: KernelChoice, min_seconds: float) -> dict[str, dict]:
+    """`call()` with each kernel in turn, alternating, until each has run for min_seconds (at
+    least one timed call each; one untimed call each first, which compiles). Per kernel: calls,
+    seconds, and the CADC calls' seconds and design-steps."""
+    for kernel in KERNELS:
+        with choice.use(kernel):
+            call()
+        if choice.take()[0] == 0:
+            raise RuntimeError("the evaluation did not go through engine.run_cycle")
+    spent = {k: {"calls": 0, "seconds": 0.0, "cycle_seconds": 0.0, "steps": 0} for k in KERNELS}
+    order = list(KERNELS)
+    while any(s["calls"] < 1 or s["seconds"] < min_seconds for s in spent.values()):
+        for kernel in order:
+            with choice.use(kernel):
+                start = time.perf_counter()
+                call()
+                seconds = time.perf_counter() - start
+            _, cycle_seconds, steps = choice.take()
+            row = spent[kernel]
+            row["calls"] += 1
+            row["seconds"] += seconds
+            row["cycle_seconds"] += cycle_seconds
+            row["steps"] += steps
+        order.reverse()  # neither kernel always runs first
+    return spent
 
 
 def cpu_times() -> tuple[float, float] | None:
@@ -83,7 +212,66 @@ def cpu_times() -> tuple[float, float] | None:
     return sum(values[:8]), values[7] if len(values) > 7 else 0.0
 
 
-def measure(n_designs: int, min_seconds: float, with_fastsim: bool) -> dict:
+def cpu_description() -> dict:
+    """The processor's model and SIMD flags (/proc/cpuinfo, Linux) and LLVM's name for it."""
+    model, flags = platform.processor() or platform.machine(), set()
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name" and model in ("", platform.machine()):
+                model = value.strip()
+            elif key.strip() in ("flags", "Features") and not flags:
+                flags = set(value.split())
+    try:
+        import llvmlite.binding as llvm
+
+        llvm_cpu = llvm.get_host_cpu_name()
+    except (ImportError, AttributeError):  # pragma: no cover - llvmlite comes with numba
+        llvm_cpu = None
+    return {
+        "model": model,
+        "simd_flags": [f for f in SIMD_FLAGS if f in flags],
+        "simd_flags_missing": [f for f in SIMD_FLAGS if f not in flags],
+        "llvm_cpu": llvm_cpu,
+    }
+
+
+def acceptance(result: dict) -> dict:
+    """Issue 11's targets from this run's figures at the `--designs` batch, with whether met
+    (None where this run did not measure a figure, e.g. two threads on a one-core machine)."""
+    n = str(result["batch_designs"])
+
+    def get(*keys):
+        node = result
+        for key in keys:
+            if not isinstance(node, dict) or key not in node:
+                return None
+            node = node[key]
+        return node
+
+    values = {
+        "sm_sa_ratio_2t": get("ratios", "SM-SA", "2", n),
+        "dm_da_ratio_2t": get("ratios", "DM-DA", "2", n),
+        "sm_sa_evals_per_s": get("table", "SM-SA", "block", "2"),
+        "dm_da_evals_per_s": get("table", "DM-DA", "block", "2"),
+        "sm_sa_ns_per_step_1t_cadc": get("sweep", "SM-SA", "block", "1", n, "ns_per_step_cadc"),
+    }
+    out = {"batch_designs": result["batch_designs"], "kernel": "block"}
+    for key, sense, target in TARGETS:
+        value = values[key]
+        met = None if value is None else (value >= target if sense == ">=" else value <= target)
+        out[key] = {"value": value, "target": f"{sense} {target:g}", "met": met}
+    return out
+
+
+def measure(
+    n_designs: int,
+    min_seconds: float,
+    with_fastsim: bool,
+    batch_sizes: tuple[int, ...] = DEFAULT_BATCH_SIZES,
+    thread_counts: tuple[int, ...] = (1, 2),
+    progress=None,
+) -> dict:
     before = cpu_times()
     # FASTSim first, on a quiet machine, before numba's worker threads exist.
     fastsim = None
@@ -93,19 +281,64 @@ def measure(n_designs: int, min_seconds: float, with_fastsim: bool) -> dict:
         fastsim = fastsim_udds_steps_per_s(min_seconds)
     vehicle = evpt.load_vehicle()
     cadc, nedc, udds = (evpt.load_cycle(c) for c in ("cadc", "nedc", "udds"))
+    threads = numba.get_num_threads()
+    sizes = sorted({*batch_sizes, n_designs}) if thread_counts else []
+    choice = KernelChoice(cadc)
     result: dict = {"designs_per_s": {}}
+    sweep: dict = {}
+    table: dict = {}
+    ratios: dict = {}
     feasible_share = {}
-    for preset in evpt.PRESETS:
-        batch = design_batch(vehicle, preset, n_designs)
-        calls, seconds = timed(lambda b=batch: evpt.evaluate(vehicle, b, cadc, nedc), min_seconds)
-        result["designs_per_s"][preset] = round(n_designs * calls / seconds)
-        feasible_share[preset] = float(evpt.evaluate(vehicle, batch, cadc, nedc)["feasible"].mean())
+    try:
+        for preset in evpt.PRESETS:
+            sweep[preset] = {k: {} for k in KERNELS}
+            table[preset] = {k: {} for k in KERNELS}
+            ratios[preset] = {}
+            for t in thread_counts:
+                numba.set_num_threads(t)
+                ratios[preset][str(t)] = {}
+                for k in KERNELS:
+                    sweep[preset][k][str(t)] = {}
+                for n in sizes:
+                    if progress:
+                        progress(f"{preset} {t} thread(s) {n} designs")
+                    batch = design_batch(vehicle, preset, n)
+                    spent = side_by_side(
+                        lambda b=batch: objectives.metrics(vehicle, b, cadc, nedc),
+                        choice,
+                        min_seconds,
+                    )
+                    for k, row in spent.items():
+                        sweep[preset][k][str(t)][str(n)] = {
+                            "evals_per_s": round(n * row["calls"] / row["seconds"], 1),
+                            "ns_per_step_cadc": round(1e9 * row["cycle_seconds"] / row["steps"], 2),
+                            "calls": row["calls"],
+                            "seconds": round(row["seconds"], 3),
+                        }
+                    new, ref = (sweep[preset][k][str(t)][str(n)]["evals_per_s"] for k in KERNELS)
+                    ratios[preset][str(t)][str(n)] = round(new / ref, 3)
+                batch = design_batch(vehicle, preset, n_designs)
+                spent = side_by_side(
+                    lambda b=batch: evpt.evaluate(vehicle, b, cadc, nedc), choice, min_seconds
+                )
+                for k, row in spent.items():
+                    table[preset][k][str(t)] = round(n_designs * row["calls"] / row["seconds"], 1)
+            numba.set_num_threads(threads)
+            batch = design_batch(vehicle, preset, n_designs)
+            calls, seconds = timed(
+                lambda b=batch: evpt.evaluate(vehicle, b, cadc, nedc), min_seconds
+            )
+            result["designs_per_s"][preset] = round(n_designs * calls / seconds)
+            feasible_share[preset] = float(
+                evpt.evaluate(vehicle, batch, cadc, nedc)["feasible"].mean()
+            )
+    finally:
+        numba.set_num_threads(threads)
 
     inputs = engine_inputs(vehicle, design_batch(vehicle, "SM-SA", n_designs))
     points = udds.time_s.size
     calls, seconds = timed(lambda: engine.run_cycle(inputs, udds), min_seconds)
     result["steps_per_s"] = round(n_designs * points * calls / seconds)
-    threads = numba.get_num_threads()
     numba.set_num_threads(1)
     calls, seconds = timed(lambda: engine.run_cycle(inputs, udds), min_seconds)
     numba.set_num_threads(threads)
@@ -126,43 +359,143 @@ def measure(n_designs: int, min_seconds: float, with_fastsim: bool) -> dict:
     if before and after and after[0] > before[0]:
         result["cpu_steal_share"] = round((after[1] - before[1]) / (after[0] - before[0]), 3)
     result["batch_designs"] = n_designs
+    result["batch_sizes"] = sizes
+    result["thread_counts"] = list(thread_counts)
+    result["kernels"] = list(KERNELS)
+    result["cadc_steps"] = cadc.time_s.size - 1
+    result["seconds_per_point"] = min_seconds
+    result["sweep"] = sweep
+    result["table"] = table
+    result["ratios"] = ratios
+    result["ratio_medians"] = {
+        preset: {t: statistics.median(by_n.values()) for t, by_n in by_t.items()}
+        for preset, by_t in ratios.items()
+    }
     result["feasible_share"] = feasible_share
+    result["acceptance"] = acceptance(result)
+    result["cpu"] = cpu_description()
     result["machine"] = {
         "cpus": os.cpu_count(),
         "numba_threads": threads,
         "python": platform.python_version(),
         "numba": numba.__version__,
+        "numpy": np.__version__,
         "evpowertrain": evpt.__version__,
         "processor": platform.machine(),
     }
     return result
 
 
+def int_list(text: str) -> tuple[int, ...]:
+    """'64,256,1000' -> (64, 256, 1000); each a whole number >= 1."""
+    try:
+        values = tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a comma-separated list of whole numbers"
+        ) from None
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: give whole numbers >= 1, e.g. 64,1000")
+    return values
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--designs", type=int, default=2000, help="designs per batch")
-    parser.add_argument("--seconds", type=float, default=3.0, help="minimum timed seconds")
+    parser.add_argument("--designs", type=int, default=2000, help="designs per headline batch")
+    parser.add_argument(
+        "--batch-sizes",
+        type=int_list,
+        default=DEFAULT_BATCH_SIZES,
+        help="comma-separated batch sizes of the sweep (default 64,256,1000,4000,16000,100000)",
+    )
+    parser.add_argument(
+        "--threads",
+        type=int_list,
+        help="numba thread counts of the sweep (default 1,2, or 1 where numba has one)",
+    )
+    parser.add_argument(
+        "--seconds", type=float, default=1.0, help="minimum timed seconds per kernel and point"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--figure", type=Path, help="draw the sweep into this PNG or SVG")
     parser.add_argument("--no-fastsim", action="store_true", help="skip the FASTSim reference")
+    parser.add_argument(
+        "--no-sweep",
+        action="store_true",
+        help="only the legacy figures (the table's designs/s, steps/s, FASTSim): no kernels "
+        "side by side, no batch sizes, no threads (what compare.py runs)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     args = parser.parse_args(argv)
     if args.designs < 1 or args.seconds <= 0:
         parser.error("--designs must be >= 1 and --seconds > 0")
+    most = numba.config.NUMBA_NUM_THREADS
+    if args.threads is None:
+        args.threads = tuple(t for t in (1, 2) if t <= most)
+    if args.no_sweep:
+        if args.figure:
+            parser.error("--figure draws the sweep: leave out --no-sweep")
+        args.batch_sizes, args.threads = (), ()
+    elif max(args.threads) > most:
+        parser.error(
+            f"--threads {','.join(map(str, args.threads))}: numba has {most} thread(s) here "
+            f"(NUMBA_NUM_THREADS); give counts <= {most}"
+        )
+    if args.figure and args.figure.suffix.lower() not in (".png", ".svg", ".pdf"):
+        parser.error(f"--figure {args.figure}: give a .png, .svg or .pdf path")
+
+    def progress(text: str) -> None:
+        print(f"[{time.strftime('%H:%M:%S')}] {text}", file=sys.stderr, flush=True)
+
     try:
-        result = measure(args.designs, args.seconds, not args.no_fastsim)
+        result = measure(
+            args.designs,
+            args.seconds,
+            not args.no_fastsim,
+            args.batch_sizes,
+            args.threads,
+            None if args.quiet else progress,
+        )
     except ImportError as exc:
         print(f"error: {exc} (or pass --no-fastsim)", file=sys.stderr)
         return 2
+    if args.figure:
+        from plot_throughput import plot
+
+        plot(result, args.figure)
     if args.json:
         print(json.dumps(result))
         return 0
-    print(f"design evaluations per second (CADC + NEDC + 0-100, batches of {args.designs}):")
+    report(result)
+    return 0
+
+
+def report(result: dict) -> None:
+    """The run in words and tables, on stdout."""
+    n = result["batch_designs"]
+    print(f"design evaluations per second (CADC + NEDC + 0-100, the table, batches of {n}):")
     for preset, rate in result["designs_per_s"].items():
         print(f"  {preset:7s} {rate:>10,}")
+    print("the optimiser's evaluations/s (objectives.metrics), block / reference (ratio):")
+    for preset, by_kernel in result["sweep"].items():
+        for t in map(str, result["thread_counts"]):
+            cells = []
+            for size in map(str, result["batch_sizes"]):
+                new, ref = (by_kernel[k][t][size]["evals_per_s"] for k in KERNELS)
+                cells.append(f"{size}: {new:,.0f}/{ref:,.0f} ({new / ref:.2f})")
+            print(f"  {preset:7s} {t} thread(s)  " + "  ".join(cells))
+    print("ns per design-step, CADC, block / reference:")
+    for preset, by_kernel in result["sweep"].items():
+        for t in map(str, result["thread_counts"]):
+            new, ref = (by_kernel[k][t][str(n)]["ns_per_step_cadc"] for k in KERNELS)
+            print(f"  {preset:7s} {t} thread(s)  {new:.1f} / {ref:.1f} (batches of {n})")
     print(
         f"vehicle-cycle steps per second (UDDS): {result['steps_per_s']:,} on "
         f"{result['machine']['numba_threads']} threads, "
         f"{result['steps_per_s_one_thread']:,} on one"
     )
+    cpu = result["cpu"]
+    print(f"CPU: {cpu['model']} ({cpu['llvm_cpu']}), SIMD: {' '.join(cpu['simd_flags'])}")
     if "cpu_steal_share" in result:
         print(
             f"CPU time taken by the hypervisor during the run (steal): "
@@ -174,7 +507,10 @@ def main(argv: list[str] | None = None) -> int:
             f"{result['fastsim_steps_per_s']:,} steps/s; ratio {result['ratio_to_fastsim']} "
             f"(one thread: {result['ratio_one_thread_to_fastsim']})"
         )
-    return 0
+    print("acceptance (issue 11):")
+    for key, row in result["acceptance"].items():
+        if isinstance(row, dict):
+            print(f"  {key:27s} {row['value']!s:>12} {row['target']:>10s}  met: {row['met']}")
 
 
 if __name__ == "__main__":
