@@ -36,9 +36,10 @@ hypervisor took away during the run (from /proc/stat): on a shared virtual machi
 are only comparable between runs with little steal. `--figure` draws the sweep
 (plot_throughput.py, which also redraws it from a saved `--json` output).
 
-The default sweep takes about 15-20 minutes on the project's 2-core machine while both kernels
-are the reference one (a DM-DA call on 100,000 designs takes about a minute on one thread);
-`--batch-sizes` and `--seconds` shorten it.
+The default sweep takes an estimated 20 minutes on the project's 2-core machine while both
+kernels are the reference one (7 min 18 s without the 100,000-design batches; a DM-DA call on
+100,000 designs takes about 110 s on one thread); `--batch-sizes` and `--seconds` shorten it,
+and `--no-sweep` leaves the headline figures alone.
 """
 
 from __future__ import annotations
@@ -174,15 +175,20 @@ class KernelChoice:
         return out
 
 
-def side_by_side(call, choice: KernelChoice, min_seconds: float) -> dict[str, dict]:
-    """`call()` with each kernel in turn, alternating, until each has run for min_seconds (at
-    least one timed call each; one untimed call each first, which compiles). Per kernel: calls,
-    seconds, and the CADC calls' seconds and design-steps."""
+def warm_up(call, choice: KernelChoice) -> None:
+    """`call()` once with each kernel, untimed (it compiles), and check that it goes through
+    `engine.run_cycle`, where the kernel is chosen."""
     for kernel in KERNELS:
         with choice.use(kernel):
             call()
         if choice.take()[0] == 0:
             raise RuntimeError("the evaluation did not go through engine.run_cycle")
+
+
+def side_by_side(call, choice: KernelChoice, min_seconds: float) -> dict[str, dict]:
+    """`call()` with each kernel in turn, alternating, until each has run for min_seconds (at
+    least one call each; `warm_up` first, on a small batch). Per kernel: calls, seconds, and
+    the CADC calls' seconds and design-steps."""
     spent = {k: {"calls": 0, "seconds": 0.0, "cycle_seconds": 0.0, "steps": 0} for k in KERNELS}
     order = list(KERNELS)
     while any(s["calls"] < 1 or s["seconds"] < min_seconds for s in spent.values()):
@@ -294,6 +300,9 @@ def measure(
             sweep[preset] = {k: {} for k in KERNELS}
             table[preset] = {k: {} for k in KERNELS}
             ratios[preset] = {}
+            small = design_batch(vehicle, preset, 8)
+            warm_up(lambda b=small: objectives.metrics(vehicle, b, cadc, nedc), choice)
+            warm_up(lambda b=small: evpt.evaluate(vehicle, b, cadc, nedc), choice)
             for t in thread_counts:
                 numba.set_num_threads(t)
                 ratios[preset][str(t)] = {}
@@ -368,7 +377,7 @@ def measure(
     result["table"] = table
     result["ratios"] = ratios
     result["ratio_medians"] = {
-        preset: {t: statistics.median(by_n.values()) for t, by_n in by_t.items()}
+        preset: {t: round(statistics.median(by_n.values()), 3) for t, by_n in by_t.items()}
         for preset, by_t in ratios.items()
     }
     result["feasible_share"] = feasible_share
