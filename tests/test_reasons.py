@@ -74,6 +74,15 @@ def test_every_failure_code_has_its_text_with_values_and_place():
     assert [evaluation.failure_reason(run, i) for i in range(9)] == expected
 
 
+def test_battery_power_in_kw_as_the_one_design_text_had_it():
+    # 350 W / 1000 is 0.35 exactly enough to print 0.3; 350 W * 0.001 prints 0.4.
+    cadc = evpt.load_cycle("cadc")
+    run = _run(cadc, [(engine.BATTERY_POWER, 3, 350.0, 350.0)])
+    assert evaluation.failure_reasons(run, np.array([0]))[0].startswith(
+        "battery power 0.3 kW needed, above the 0.3 kW"
+    )
+
+
 def test_places_follow_each_designs_own_failing_step():
     cadc = evpt.load_cycle("cadc")
     steps = [5, 900, 5, 1700, 900]

@@ -243,8 +243,12 @@ _FAILURE_TEXT = {
     engine.DEPLETED: "battery empty (state of charge below 0) ",
     engine.OVERCHARGED: "battery overcharged (state of charge above 1) ",
 }
-# The recorded value and limit in the units of the text (rpm, kW): a factor per code.
-_FAILURE_SCALE = {engine.SPEED: RPM_PER_RAD_S, engine.BATTERY_POWER: 1e-3}
+# The recorded value and limit in the units of the text (rpm, kW), computed as the one-design
+# text always did (x / 1000, not x * 0.001, which can differ in the last bit).
+_FAILURE_UNITS = {
+    engine.SPEED: lambda x: x * RPM_PER_RAD_S,
+    engine.BATTERY_POWER: lambda x: x / 1000.0,
+}
 
 
 def _failure_place(cycle: Cycle, k: int) -> str:
@@ -273,9 +277,9 @@ def failure_reasons(run: engine.CycleRun, rows: np.ndarray) -> np.ndarray:
         places = np.array([_failure_place(run.cycle, k) for k in steps.tolist()], dtype=object)
         text = _FAILURE_TEXT[code]
         if "%" in text:
-            scale = _FAILURE_SCALE.get(code, 1.0)
-            value = run.values[designs, engine.FAIL_VALUE] * scale
-            limit = run.values[designs, engine.FAIL_LIMIT] * scale
+            units = _FAILURE_UNITS.get(code, lambda x: x)
+            value = units(run.values[designs, engine.FAIL_VALUE])
+            limit = units(run.values[designs, engine.FAIL_LIMIT])
             what = np.array(
                 [text % pair for pair in zip(value.tolist(), limit.tolist(), strict=True)],
                 dtype=object,
