@@ -14,12 +14,12 @@ A design evaluation is CADC + NEDC + the 0-100 km/h run of one design of the pac
   each batch size of `--batch-sizes` plus `--designs`: `sweep`;
 * as `evaluate`'s result table (with its failure reasons), at `--designs` only: `table`.
 
-The kernel is chosen by wrapping `engine.run_cycle` for the duration of a call (neither
-`metrics` nor `evaluate` takes a kernel); the wrapper also times each CADC call, which gives
-`ns_per_step_cadc`, the cycle kernel alone (`engine.run_cycle` on CADC) in ns per design per
-CADC step (3143 steps). The two kernels' calls alternate at each point, until each has run
-`--seconds` (at least one call), so that both see the same machine; `ratios` is block over
-reference in evaluations/s at each point.
+The kernels (cycle and 0-100 km/h) are chosen with `metrics`' and `evaluate`'s `kernel=`; a
+wrapper around `engine.run_cycle` checks that each call is made with it and times each CADC
+call, which gives `ns_per_step_cadc`, the cycle kernel alone (`engine.run_cycle` on CADC)
+in ns per design per CADC step (3143 steps). The two kernels' calls alternate at each point,
+until each has run `--seconds` (at least one call), so that both see the same machine;
+`ratios` is block over reference in evaluations/s at each point.
 
 `acceptance` collects issue 11's targets at the `--designs` batch: the SM-SA and DM-DA
 block/reference ratios at two threads, their evaluations/s (the table, as the targets were set)
@@ -36,10 +36,9 @@ hypervisor took away during the run (from /proc/stat): on a shared virtual machi
 are only comparable between runs with little steal. `--figure` draws the sweep
 (plot_throughput.py, which also redraws it from a saved `--json` output).
 
-The default sweep takes an estimated 20 minutes on the project's 2-core machine while both
-kernels are the reference one (7 min 18 s without the 100,000-design batches; a DM-DA call on
-100,000 designs takes about 110 s on one thread); `--batch-sizes` and `--seconds` shorten it,
-and `--no-sweep` leaves the headline figures alone.
+The reference kernel makes the default sweep long (a DM-DA call on 100,000 designs takes about
+110 s on one thread); `--batch-sizes` and `--seconds` shorten it, and `--no-sweep` leaves the
+headline figures alone.
 """
 
 from __future__ import annotations
@@ -134,9 +133,9 @@ def timed(call, min_seconds: float) -> tuple[int, float]:
 
 
 class KernelChoice:
-    """`engine.run_cycle` with a chosen kernel while `use(kernel)` is open, for code that calls
-    it without one (`objectives.metrics`, `evaluate`); counts the calls and times those over
-    `timed_cycle` (seconds and design-steps)."""
+    """Times the `engine.run_cycle` calls over `timed_cycle` (seconds and design-steps) made
+    while `use(kernel)` is open, by the evaluation asked for that kernel, and checks that each
+    call is made with it."""
 
     def __init__(self, timed_cycle):
         self.original = engine.run_cycle
@@ -150,8 +149,8 @@ class KernelChoice:
         original = self.original
 
         @functools.wraps(original)
-        def run_cycle(inputs, cycle, kernel=None):
-            if kernel is not None and kernel != chosen:
+        def run_cycle(inputs, cycle, kernel="block"):
+            if kernel != chosen:
                 raise RuntimeError(f"asked for kernel {kernel!r} while measuring {chosen!r}")
             self.calls += 1
             if cycle is not self.timed_cycle:
@@ -180,7 +179,7 @@ def warm_up(call, choice: KernelChoice) -> None:
     `engine.run_cycle`, where the kernel is chosen."""
     for kernel in KERNELS:
         with choice.use(kernel):
-            call()
+            call(kernel)
         if choice.take()[0] == 0:
             raise RuntimeError("the evaluation did not go through engine.run_cycle")
 
@@ -195,7 +194,7 @@ def side_by_side(call, choice: KernelChoice, min_seconds: float) -> dict[str, di
         for kernel in order:
             with choice.use(kernel):
                 start = time.perf_counter()
-                call()
+                call(kernel)
                 seconds = time.perf_counter() - start
             _, cycle_seconds, steps = choice.take()
             row = spent[kernel]
@@ -301,8 +300,8 @@ def measure(
             table[preset] = {k: {} for k in KERNELS}
             ratios[preset] = {}
             small = design_batch(vehicle, preset, 8)
-            warm_up(lambda b=small: objectives.metrics(vehicle, b, cadc, nedc), choice)
-            warm_up(lambda b=small: evpt.evaluate(vehicle, b, cadc, nedc), choice)
+            warm_up(lambda k, b=small: objectives.metrics(vehicle, b, cadc, nedc, kernel=k), choice)
+            warm_up(lambda k, b=small: evpt.evaluate(vehicle, b, cadc, nedc, kernel=k), choice)
             for t in thread_counts:
                 numba.set_num_threads(t)
                 ratios[preset][str(t)] = {}
@@ -313,7 +312,7 @@ def measure(
                         progress(f"{preset} {t} thread(s) {n} designs")
                     batch = design_batch(vehicle, preset, n)
                     spent = side_by_side(
-                        lambda b=batch: objectives.metrics(vehicle, b, cadc, nedc),
+                        lambda k, b=batch: objectives.metrics(vehicle, b, cadc, nedc, kernel=k),
                         choice,
                         min_seconds,
                     )
@@ -328,7 +327,9 @@ def measure(
                     ratios[preset][str(t)][str(n)] = round(new / ref, 3)
                 batch = design_batch(vehicle, preset, n_designs)
                 spent = side_by_side(
-                    lambda b=batch: evpt.evaluate(vehicle, b, cadc, nedc), choice, min_seconds
+                    lambda k, b=batch: evpt.evaluate(vehicle, b, cadc, nedc, kernel=k),
+                    choice,
+                    min_seconds,
                 )
                 for k, row in spent.items():
                     table[preset][k][str(t)] = round(n_designs * row["calls"] / row["seconds"], 1)

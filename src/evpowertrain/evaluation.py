@@ -126,6 +126,7 @@ def evaluate(
     range_cycle: str | Cycle = "nedc",
     *,
     reasons: bool = True,
+    kernel: str = "block",
 ) -> pd.DataFrame:
     """One row per design: design variables, mass, cost, energy over `cycle`, range over
     `range_cycle`, 0-100 km/h time and feasibility with its reason.
@@ -142,14 +143,15 @@ def evaluate(
     for a feasible one). With `reasons=False` the column is left out, not left empty, so that
     code reading it fails loudly instead of taking every design for one without a reason: the
     rest of the table is the same, and it saves formatting a string per infeasible design
-    where no one reads them (a search, a benchmark).
+    where no one reads them (a search, a benchmark). `kernel` is the engine's ("block", or
+    "reference" for the one-design-at-a-time kernels the block ones are tested against).
     """
     batch = as_batch(designs)
     cycle, range_cycle = as_cycle(cycle), as_cycle(range_cycle)
     inputs = engine_inputs(vehicle, batch)
-    main = engine.run_cycle(inputs, cycle)
-    ranged = main if range_cycle is cycle else engine.run_cycle(inputs, range_cycle)
-    accel_s, accel_status, reached = engine.accel_time(inputs)
+    main = engine.run_cycle(inputs, cycle, kernel)
+    ranged = main if range_cycle is cycle else engine.run_cycle(inputs, range_cycle, kernel)
+    accel_s, accel_status, reached = engine.accel_time(inputs, kernel)
     return metrics_table(
         vehicle, batch, inputs, main, ranged, accel_s, accel_status, reached, reasons=reasons
     )

@@ -125,8 +125,8 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
     zero_col, zero_fy = _cell(half, top_y)
     idle = np.empty(n_maps * n_speed)
     for q in range(n_maps * n_speed):
-        at = np.uint64(q * n_torque + zero_col)
-        idle[q] = (1.0 - zero_fy) * loss[at] + zero_fy * loss[at + one]
+        zero_at = np.uint64(q * n_torque + zero_col)
+        idle[q] = (1.0 - zero_fy) * loss[zero_at] + zero_fy * loss[zero_at + one]
     ocv_table = battery.ocv_table
     top_soc = ocv_table.size - 1.0
 

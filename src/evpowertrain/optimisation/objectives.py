@@ -78,6 +78,7 @@ def metrics(
     energy_cycle: Cycle,
     range_cycle: Cycle,
     follow: Sequence[Cycle] = (),
+    kernel: str = "block",
 ) -> dict[str, np.ndarray]:
     """Metrics of every design of `batch` as arrays over designs.
 
@@ -85,12 +86,13 @@ def metrics(
     kg; NaN or inf where the design cannot complete that run), `follow_violation` (largest
     relative excess over a machine, axle or battery limit on any cycle, 0 if none) and
     `accel_shortfall` (share of the target speed the 0-100 run cannot reach, 0 if it can).
+    `kernel` is the engine's (`engine.run_cycle`).
     """
     inputs = engine_inputs(vehicle, batch)
-    main = engine.run_cycle(inputs, energy_cycle)
-    ranged = main if range_cycle is energy_cycle else engine.run_cycle(inputs, range_cycle)
-    runs = [main, ranged, *(engine.run_cycle(inputs, c) for c in follow)]
-    accel_s, accel_status, reached = engine.accel_time(inputs)
+    main = engine.run_cycle(inputs, energy_cycle, kernel)
+    ranged = main if range_cycle is energy_cycle else engine.run_cycle(inputs, range_cycle, kernel)
+    runs = [main, ranged, *(engine.run_cycle(inputs, c, kernel) for c in follow)]
+    accel_s, accel_status, reached = engine.accel_time(inputs, kernel)
     violation = np.zeros(len(batch))
     for run in runs:
         failed = run.status != engine.OK

@@ -91,10 +91,11 @@ def fingerprint(study: Study, case: Case, topo: str) -> str:
     """A digest of everything that shapes one optimisation run (for checkpoint matching): the
     study's settings (objectives, constraints, cycles by name, bounds, battery kind, algorithm
     but its checkpoint interval, seed, hypervolume scale, every case), the vehicle's contents
-    and its machine maps' contents as the engine reads them (a derived in-wheel map included; not the paths of their
-    files), each cycle's trace under its role, the case, the topology, and the versions of
-    evpowertrain and of the libraries whose code computes the run: pymoo (the algorithm's
-    operators), numpy (the random generator's draws) and numba (the compiled engine)."""
+    and its machine maps' contents as the engine reads them (a derived in-wheel map included;
+    not the paths of their files), each cycle's trace under its role, the case, the topology,
+    and the versions of evpowertrain and of the libraries whose code computes the run: pymoo
+    (the algorithm's operators), numpy (the random generator's draws) and numba (the compiled
+    engine)."""
     import numba
     import pymoo
 
