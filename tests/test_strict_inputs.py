@@ -285,6 +285,10 @@ def _batch(**change):
     [
         ({"drive": np.array([[1.5, 0], [1, 0]])}, ["drive[0][front] = 1.5", "whole code"]),
         ({"names": ("IWM-SA", "SM-SA")}, ["names[0] = 'IWM-SA'", "drive[0] = [1, 0]"]),
+        # names are checked once each; the error is the first row's that fails
+        ({"names": ("SM-SA", "IWM-SA")}, ["names[1] = 'IWM-SA'", "drive[1] = [1, 0]"]),
+        ({"names": ("SM-SA", "nope")}, ["names[1]", "nope"]),
+        ({"names": ("IWM-SA", "nope")}, ["names[0] = 'IWM-SA'"]),
         ({"drive": np.array([1, 0])}, ["drive = 'shape (2,)'"]),
         ({"machine_kw": [[80.0, 0.0]]}, ["machine_kw = 'shape (1, 2)'", "shape (2, 2)"]),
         ({"cells_parallel": np.array(["2", "2"])}, ["cells_parallel", "array of text"]),

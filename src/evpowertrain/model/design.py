@@ -135,18 +135,7 @@ class DesignBatch:
         _check(self.cells_parallel, np.ones(n, bool), "cells_parallel", *CELLS_PARALLEL, "cells")
         if np.any(self.drive.sum(axis=1) == 0):
             raise EvptError("drive: every design needs at least one driven axle")
-        for row, name in enumerate(self.names):
-            try:
-                named = topology(name) if name else None
-            except EvptError as exc:
-                raise EvptError(f"names[{row}]: {exc}") from None
-            if named is not None and tuple(self.drive[row]) != tuple(named.axles):
-                raise invalid(
-                    f"names[{row}]",
-                    name,
-                    f"the topology of drive[{row}] = {self.drive[row].tolist()}, or '' (it drives "
-                    f"{', '.join(AxleDrive(int(d)).label for d in named.axles)})",
-                )
+        self._check_names()
         for arr in (
             self.drive,
             self.machine_kw,
@@ -155,6 +144,37 @@ class DesignBatch:
             self.cells_parallel,
         ):
             arr.setflags(write=False)
+
+    def _check_names(self) -> None:
+        """Each name is '' or a topology that drives the axles its row's `drive` does: checked
+        once per distinct name (a population has thousands of rows and a few names), the
+        error naming the first row that fails."""
+        labels = np.array(self.names, dtype=object)
+        failures: list[tuple[int, str, Topology | EvptError]] = []  # the topology, or its error
+        for name in dict.fromkeys(self.names):
+            if not name:
+                continue
+            rows = np.flatnonzero(labels == name)
+            try:
+                named = topology(name)
+            except EvptError as exc:
+                failures.append((int(rows[0]), name, exc))
+                continue
+            axles = np.array([int(d) for d in named.axles])
+            wrong = rows[np.any(self.drive[rows] != axles, axis=1)]
+            if wrong.size:
+                failures.append((int(wrong[0]), name, named))
+        if not failures:
+            return
+        row, name, found = min(failures, key=lambda f: f[0])
+        if isinstance(found, EvptError):
+            raise EvptError(f"names[{row}]: {found}") from None
+        raise invalid(
+            f"names[{row}]",
+            name,
+            f"the topology of drive[{row}] = {self.drive[row].tolist()}, or '' (it drives "
+            f"{', '.join(AxleDrive(int(d)).label for d in found.axles)})",
+        )
 
     def __len__(self) -> int:
         return self.drive.shape[0]
