@@ -127,3 +127,35 @@ def test_concatenating_no_batch_is_refused():
 
     with pytest.raises(EvptError, match="at least one batch"):
         DesignBatch.concatenate([])
+
+
+def test_cases_in_two_processes_give_the_fronts_and_progress_of_one(four, tmp_path):
+    seen = {1: [], 2: []}
+    results = {}
+    for processes in (1, 2):
+        results[processes] = run_optimisations(
+            four,
+            tmp_path / f"p{processes}",
+            on_generation=lambda case, topo, p, n=processes: seen[n].append(
+                (case, topo, p.generation, p.hypervolume)
+            ),
+            processes=processes,
+        )
+    (fronts1, history1, none1), (fronts2, history2, none2) = results[1], results[2]
+    pd.testing.assert_frame_equal(fronts1, fronts2, check_exact=True)
+    pd.testing.assert_frame_equal(history1, history2, check_exact=True)
+    assert none1 == none2
+    # every run's every generation is reported, in each run's own order
+    assert sorted(seen[1]) == sorted(seen[2]) and len(seen[2]) == 2 * 4 * 4
+    for p in (tmp_path / "p1", tmp_path / "p2"):
+        assert sorted(f.name for f in (p / "checkpoints").iterdir()) == sorted(
+            f.name for f in (tmp_path / "p1" / "checkpoints").iterdir()
+        )
+
+
+def test_a_failure_in_a_worker_process_reaches_the_caller(four, tmp_path):
+    def stop(case, topo, progress):  # called here, from the workers' reports
+        raise RuntimeError(f"stopped at {case} {topo}")
+
+    with pytest.raises(RuntimeError, match="stopped at"):
+        run_optimisations(four, tmp_path / "out", on_generation=stop, processes=2)

@@ -101,7 +101,7 @@ def _run_locked(
     """The work of `run_study` in its locked folder `out`: every computation first, then the
     outputs."""
     fronts, history, infeasible = run_optimisations(
-        study, out, resume=resume, on_generation=on_generation
+        study, out, resume=resume, on_generation=on_generation, processes=_engine_threads()
     )
     check = sweep_fronts = None
     if study.sweep.topologies:
@@ -398,3 +398,10 @@ def _read_results(path: Path) -> pd.DataFrame:
         return pd.read_csv(path)
     except (ValueError, pd.errors.ParserError) as exc:  # EmptyDataError is a ValueError
         raise EvptError(f"{path}: cannot read it as a results table ({exc})") from None
+
+
+def _engine_threads() -> int:
+    """The engine's threads (numba's, NUMBA_NUM_THREADS): as many processes run the cases."""
+    import numba
+
+    return int(numba.get_num_threads())

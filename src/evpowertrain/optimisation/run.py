@@ -33,6 +33,7 @@ from evpowertrain.optimisation.lockstep import run_together
 from evpowertrain.optimisation.nsga2 import Progress, Result, Run, check_checkpoint
 from evpowertrain.optimisation.objectives import METRICS, metric
 from evpowertrain.optimisation.problem import Bound, SizingProblem
+from evpowertrain.optimisation.processes import in_processes, report
 from evpowertrain.optimisation.study import Case, Study
 from evpowertrain.optimisation.sweep import SweepResult, compare, sweep
 
@@ -285,11 +286,13 @@ def run_optimisations(
     *,
     resume: bool = False,
     on_generation: Callable[[str, str, Progress], None] | None = None,
+    processes: int = 1,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, str]]:
-    """NSGA-II for every case x topology, checkpointing under `out`: the runs step in
-    lockstep (`lockstep.run_together`), the designs of one case's topologies evaluated in one
-    engine call each generation; each run's front is the one `optimise_topology` makes.
-    Returns (Pareto sets, hypervolume history, no-feasible messages by "case topology")."""
+    """NSGA-II for every case x topology, checkpointing under `out`: each case's runs step in
+    lockstep (`lockstep.run_together`), the designs of its topologies evaluated in one engine
+    call each generation; with `processes` > 1 the cases run in that many processes
+    (processes.py). Each run's front is the one `optimise_topology` makes. Returns (Pareto
+    sets, hypervolume history, no-feasible messages by "case topology")."""
     if resume:  # refuse a folder of another study before anything runs, not at its turn
         check_checkpoints(out)
         for case in study.cases:
@@ -300,19 +303,43 @@ def run_optimisations(
                     problem_for(study, case, topo),
                     study.algorithm.population,
                 )
-    started: list[tuple[Case, Run]] = []
-    for case in study.cases:
-        vehicle = study.vehicle_for(case)  # one object: the case's runs share engine calls
-        for topo in study.topologies:
-            report = _per_run(on_generation, case.name, topo)
-            started.append((case, _start(study, case, topo, out, resume, report, vehicle)))
-    run_together([run for _, run in started])
-    runs = [_finished(study, case, run) for case, run in started]
+    processes = min(processes, len(study.cases))
+    if processes > 1:
+        jobs = [(study, case, out, resume, on_generation is not None) for case in study.cases]
+        by_case = in_processes(_optimise_case_reporting, jobs, processes, on_generation)
+    else:
+        by_case = [_optimise_case(study, case, out, resume, on_generation) for case in study.cases]
+    runs = [run for case_runs in by_case for run in case_runs]
     return (
         pd.concat([r.pareto for r in runs], ignore_index=True),
         pd.concat([r.history for r in runs], ignore_index=True),
         {f"{r.case} {r.topology}": r.no_feasible for r in runs if r.no_feasible},
     )
+
+
+def _optimise_case(
+    study: Study,
+    case: Case,
+    out: Path,
+    resume: bool,
+    on_generation: Callable[[str, str, Progress], None] | None,
+) -> list[TopologyRun]:
+    """Every topology of `case`, its runs in lockstep over one vehicle object (so that they
+    share engine calls)."""
+    vehicle = study.vehicle_for(case)
+    started = [
+        _start(study, case, topo, out, resume, _per_run(on_generation, case.name, topo), vehicle)
+        for topo in study.topologies
+    ]
+    run_together(started)
+    return [_finished(study, case, run) for run in started]
+
+
+def _optimise_case_reporting(
+    study: Study, case: Case, out: Path, resume: bool, reporting: bool
+) -> list[TopologyRun]:
+    """`_optimise_case` in a worker process, its progress sent to the caller."""
+    return _optimise_case(study, case, out, resume, report if reporting else None)
 
 
 def _per_run(
