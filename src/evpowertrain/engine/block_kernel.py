@@ -273,8 +273,7 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                 e_rolling[j] += rolling * v * step
                 e_aero[j] += aero * v * step
                 t_wheel[j] = force * radius[j]
-            for j in range(LANES):  # (the torque split needs the reference's, to the bit)
-                w_wheel[j] = v / radius[j]
+                w_wheel[j] = v / radius[j]  # (the torque split needs the reference's, to the bit)
             vp = v_peak[k]
             if vp >= overspeed_from:  # eq. (4) at the step's top speed
                 for a in range(2):
@@ -444,6 +443,7 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
             for j in range(LANES):
                 axle_torque[j] = share[j] * t_wheel[j]
                 axle_torque[LANES + j] = (1.0 - share[j]) * t_wheel[j]
+                electric[j] = 0.0
             # Each driven axle's machines, eq. (5)-(7), (21): the torque and its loss ...
             coasts = 0
             for a in range(2):
@@ -503,8 +503,6 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                         torque[at] = 0.0 if coast else torque[at]
                         machine_loss[at] = idle_loss if coast else machine_loss[at]
             # ... and what it draws, eq. (6), and loses in the gearbox and the friction brakes.
-            for j in range(LANES):
-                electric[j] = 0.0
             for a in range(2):
                 if not any_axle[a]:
                     continue
