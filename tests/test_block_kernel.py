@@ -7,6 +7,7 @@ import re
 import subprocess
 import sys
 
+import llvmlite.binding as ll
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -51,9 +52,8 @@ ENERGIES = [c for c, name in enumerate(engine.RESULT_COLUMNS) if name.endswith("
 
 def assert_same_results(inputs, cycle):
     """Block and reference kernels agree: status and failing step exactly; every result to
-    RTOL of itself, or an energy to RTOL of the design's whole energy turnover (a loss that
-    is 0 up to rounding in one kernel may be 1e-13 J in the other), another column to RTOL
-    of its largest value."""
+    RTOL of itself, an energy also to RTOL of the design's whole energy turnover (a loss that
+    is 0 up to rounding in one kernel may be 1e-13 J in the other)."""
     block = engine.run_cycle(inputs, cycle, kernel="block")
     ref = engine.run_cycle(inputs, cycle, kernel="reference")
     np.testing.assert_array_equal(block.status, ref.status)
@@ -61,8 +61,8 @@ def assert_same_results(inputs, cycle):
     turnover = np.abs(ref.values[:, ENERGIES]).sum(axis=1)
     for c, name in enumerate(engine.RESULT_COLUMNS):
         got, want = block.values[:, c], ref.values[:, c]
-        scale = turnover if c in ENERGIES else np.nanmax(np.abs(want), initial=0.0)
-        bad = ~(np.abs(got - want) <= RTOL * (np.abs(want) + scale))
+        floor = RTOL * turnover if c in ENERGIES else 1e-300
+        bad = ~(np.abs(got - want) <= RTOL * np.abs(want) + floor)
         bad &= ~(np.isnan(got) & np.isnan(want))
         assert not bad.any(), (
             f"column {name} on {cycle.name}: designs {np.flatnonzero(bad)[:5]}, "
@@ -104,6 +104,16 @@ def test_block_kernel_gives_the_reference_results_with_every_feature_on(leaf, cy
     if cycle == "cadc":  # the failures the features bring are all there
         seen = set(block.status.tolist())
         assert {engine.ADHESION, engine.SPEED, engine.DEPLETED} <= seen, seen
+
+
+@pytest.mark.parametrize("search", [(2, 0), (3, 1), (5, 6), (7, 10)])
+def test_block_kernel_gives_the_reference_results_with_any_split_search(leaf, search):
+    steps, refine = search
+    vehicle = leaf.with_changes(
+        simulation={"torque_split_steps": steps, "torque_split_refine": refine}
+    )
+    batch = random_batch(LANES + 7, seed=13, topologies=["DM-DA", "IWM-DA", "central/in-wheel"])
+    assert_same_results(engine_inputs(vehicle, batch), evpt.load_cycle("cadc"))
 
 
 def test_block_kernel_gives_the_reference_results_when_the_pack_cannot_deliver(leaf):
@@ -148,6 +158,7 @@ def test_a_design_gets_the_same_bits_whatever_designs_share_its_block(leaf):
         want = engine.run_cycle(alone, cycle)
         np.testing.assert_array_equal(got.values[half : half + LANES], want.values)
         np.testing.assert_array_equal(got.status[half : half + LANES], want.status)
+        np.testing.assert_array_equal(got.fail_step[half : half + LANES], want.fail_step)
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -172,30 +183,40 @@ def test_an_unknown_kernel_is_refused_with_the_choices(leaf):
 PACKED = re.compile(r"\bv?(?:add|sub|mul|div|max|min|sqrt)pd\b")
 
 
-def packed_ops(kernel, *args):
-    """Packed double operations in the machine code of `kernel` compiled afresh (numba does
-    not show the code of a function it loaded from its cache)."""
+def machine_code(kernel, *args):
+    """The machine code of `kernel` compiled afresh (numba does not show the code of a
+    function it loaded from its cache)."""
     fresh = njit(error_model="numpy")(kernel.py_func)
     fresh(*args)
-    return len(PACKED.findall(fresh.inspect_asm(fresh.signatures[0])))
+    return fresh.inspect_asm(fresh.signatures[0])
 
 
+@pytest.mark.skipif(
+    "avx2" not in ll.get_host_cpu_features().flatten(),
+    reason="the thresholds are set for AVX2 and AVX-512 (LLVM may judge the gathers unprofitable "
+    "on older CPUs)",
+)
 def test_block_kernel_loops_run_in_vector_instructions(leaf):
     inputs = engine_inputs(leaf, random_batch(LANES, seed=5))
     r = pack(inputs)
     steps = cycle_steps(evpt.load_cycle("nedc"))
-    block = packed_ops(
+    block = machine_code(
         block_kernel.simulate_block, 0, r.designs, r.maps, r.battery, r.split, steps,
         cycle_outputs(LANES),
     )  # fmt: skip
-    reference = packed_ops(
+    reference = machine_code(
         cycle_kernel.simulate_design, 0, r.designs, r.maps, r.battery, r.split, steps,
         cycle_outputs(LANES),
     )  # fmt: skip
+    packed = len(PACKED.findall(block))
     # Each of the block kernel's dozen inner loops is vectorised into tens of packed
     # operations; the reference, one design at a time, has next to none.
-    assert block >= 300, block
-    assert block >= 10 * max(reference, 1), (block, reference)
+    assert packed >= 300, packed
+    assert packed >= 10 * max(len(PACKED.findall(reference)), 1)
+    # The battery's square root and the map look-ups, in vector form: the loops that were
+    # seen to fall back to scalar code (a library call for sqrt, signed gather indices).
+    assert re.search(r"\bvsqrtpd\s+%[yz]mm", block), "the battery's root is not vectorised"
+    assert len(re.findall(r"\bvgather\w+pd\b", block)) >= 10, "the look-ups are not gathers"
 
 
 SIMULATE_TWICE = """

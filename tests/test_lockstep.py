@@ -153,9 +153,26 @@ def test_cases_in_two_processes_give_the_fronts_and_progress_of_one(four, tmp_pa
         )
 
 
-def test_a_failure_in_a_worker_process_reaches_the_caller(four, tmp_path):
+def test_a_raise_in_the_callers_progress_callback_is_raised_to_the_caller(four, tmp_path):
     def stop(case, topo, progress):  # called here, from the workers' reports
         raise RuntimeError(f"stopped at {case} {topo}")
 
     with pytest.raises(RuntimeError, match="stopped at"):
         run_optimisations(four, tmp_path / "out", on_generation=stop, processes=2)
+
+
+def _fails(text):
+    """A job that fails in its worker process (module level: a spawned worker imports it)."""
+    raise ValueError(text)
+
+
+def _twice(x):
+    return 2 * x
+
+
+def test_a_failure_in_a_worker_process_reaches_the_caller():
+    from evpowertrain.optimisation.processes import in_processes
+
+    assert in_processes(_twice, [(1,), (2,), (3,)], 2, None) == [2, 4, 6]  # the jobs' order
+    with pytest.raises(ValueError, match="in the worker"):
+        in_processes(_fails, [("in the worker",)], 2, None)

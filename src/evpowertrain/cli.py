@@ -315,6 +315,7 @@ def _run_study(
             on_generation=on_generation,
             on_stage=on_stage,
             compare=compare,
+            processes=_engine_threads(),
         )
     for key, message in result.infeasible.items():
         console.print(Text.assemble((str(key), "bold red"), f": {message}"))
@@ -596,3 +597,11 @@ def _fail(message: str) -> int:
         soft_wrap=True,
     )
     return 2
+
+
+def _engine_threads() -> int:
+    """The engine's threads (numba's, NUMBA_NUM_THREADS): as many processes run a study's
+    payload cases (workflow.run_study)."""
+    import numba
+
+    return int(numba.get_num_threads())

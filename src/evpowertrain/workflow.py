@@ -57,9 +57,13 @@ def run_study(
     on_generation: Callable[[str, str, Progress], None] | None = None,
     on_stage: Callable[[str], None] | None = None,
     compare: str | Path | None = None,
+    processes: int = 1,
 ) -> StudyResult:
     """Run `study` and write its results under `out` (default: the study's output folder);
     with `compare`, the results folder of another run, the report sets this run beside it.
+    With `processes` > 1 the payload cases run in that many spawned processes (the same
+    results; a script that calls this must then guard its top level with
+    `if __name__ == "__main__":`, as spawned processes import it again).
 
     The folder is locked for the run (`files.folder_lock`). Without `resume` or `overwrite`, a
     folder holding a finished run (`finished_run`) or the checkpoints of an unfinished one is
@@ -85,7 +89,9 @@ def run_study(
             remove_checkpoints(out)
         elif not resume:
             refuse_earlier_run(study, out)
-        return _run_locked(study, out, start, resume, on_generation, on_stage, extension, base)
+        return _run_locked(
+            study, out, start, resume, on_generation, on_stage, extension, base, processes
+        )
 
 
 def _run_locked(
@@ -97,11 +103,12 @@ def _run_locked(
     on_stage: Callable[[str], None] | None,
     extension,
     base: BaseRun | None,
+    processes: int,
 ) -> StudyResult:
     """The work of `run_study` in its locked folder `out`: every computation first, then the
     outputs."""
     fronts, history, infeasible = run_optimisations(
-        study, out, resume=resume, on_generation=on_generation, processes=_engine_threads()
+        study, out, resume=resume, on_generation=on_generation, processes=processes
     )
     check = sweep_fronts = None
     if study.sweep.topologies:
@@ -398,10 +405,3 @@ def _read_results(path: Path) -> pd.DataFrame:
         return pd.read_csv(path)
     except (ValueError, pd.errors.ParserError) as exc:  # EmptyDataError is a ValueError
         raise EvptError(f"{path}: cannot read it as a results table ({exc})") from None
-
-
-def _engine_threads() -> int:
-    """The engine's threads (numba's, NUMBA_NUM_THREADS): as many processes run the cases."""
-    import numba
-
-    return int(numba.get_num_threads())

@@ -19,11 +19,14 @@ have no chain from one design to the next and LLVM vectorises them. To let it:
   with no rear machine, the torque split of a block with one driven axle or in braking, the
   overspeed and adhesion checks where no design needs them.
 
-Every operation is the reference's, in the reference's order (no fast-math, no reciprocals
-for divisions), so results are the reference's to the bit; the tests hold them to it on random
-designs of every topology and every packaged cycle. A block past the last design is filled
-with copies of the last design, whose results are not written. No trace: a trace comes from
-the reference kernel.
+No fast-math. The torque split's search and its inputs (wheel speed and torque, the axles'
+capacities) are the reference's operations in the reference's order, so that its choice of
+share is the reference's to the bit (a search can turn the other way on a rounding); elsewhere
+a division by a design's constant is a multiplication by its reciprocal, made once per block,
+which leaves results within about 1e-12 of the reference's. The tests hold the two kernels to
+1e-9 on random designs of every topology, every packaged cycle and every option. A block
+past the last design is filled with copies of the last design, whose results are not written.
+No trace: a trace comes from the reference kernel.
 """
 
 from __future__ import annotations
@@ -83,8 +86,11 @@ def simulate_blocks(designs, maps, battery, split, steps, out):
 def _cell(x, top):
     """Cell and fraction of grid coordinate x clamped to [0, top] (top >= 1 a whole number):
     the reference's min(max(x, 0), top), min(int(x), top - 1) and x - cell, the cell a whole
-    float (an index is made of it once, where it is used)."""
-    x = min(max(x, 0.0), top)
+    float (an index is made of it once, where it is used). A NaN (the look-ups of a lane whose
+    result is not used, an axle with no machine) goes to the top cell: never outside the
+    table."""
+    x = x if x < top else top
+    x = x if x > 0.0 else 0.0
     i = min(np.floor(x), top - 1.0)
     return i, x - i
 
@@ -184,7 +190,7 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
             wheel_up[at] = ratio * eta
             wheel_down[at] = ratio / eta
             split_divisor[at] = count_a * ratio * eta  # as torque_split's, to the bit
-            to_column[at] = half / tp
+            to_column[at] = half / tp if count_a > 0 else 0.0
             loss_scale[at] = count_a * tp * top
             loss_at[at] = kind * n_speed * n_torque
             env_at[at] = kind * n_env

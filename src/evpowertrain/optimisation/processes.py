@@ -30,9 +30,10 @@ def in_processes(
     processes: int,
     on_progress: Callable[..., None] | None,
 ) -> list[Any]:
-    """`task(*job, report)` for each job in `processes` spawned processes, results in the
-    jobs' order; `report(*item)` in a worker calls `on_progress(*item)` here (a raise there is
-    raised here once the jobs end). `task` must be a module-level function."""
+    """`task(*job)` for each job in `processes` spawned processes, results in the jobs'
+    order; `report(*item)` in a worker calls `on_progress(*item)` here (a raise there is
+    raised here once the jobs end, as is a job's own). `task` must be a module-level
+    function, and the caller's main module guarded by `if __name__ == "__main__":`."""
     import numba
 
     context = multiprocessing.get_context("spawn")
@@ -76,6 +77,11 @@ def _start_worker(queue, threads: int, parent: int) -> None:
 
 def report(*item: Any) -> None:
     """In a worker: send `item` to the caller's `on_progress`; stop if the caller is gone."""
+    check_parent()
+    _worker["queue"].put(item)
+
+
+def check_parent(*_: Any) -> None:
+    """In a worker: stop (at once, writing nothing more) if the caller's process is gone."""
     if os.getppid() != _worker["parent"]:
         os._exit(1)
-    _worker["queue"].put(item)

@@ -33,7 +33,7 @@ from evpowertrain.optimisation.lockstep import run_together
 from evpowertrain.optimisation.nsga2 import Progress, Result, Run, check_checkpoint
 from evpowertrain.optimisation.objectives import METRICS, metric
 from evpowertrain.optimisation.problem import Bound, SizingProblem
-from evpowertrain.optimisation.processes import in_processes, report
+from evpowertrain.optimisation.processes import check_parent, in_processes, report
 from evpowertrain.optimisation.study import Case, Study
 from evpowertrain.optimisation.sweep import SweepResult, compare, sweep
 
@@ -338,8 +338,9 @@ def _optimise_case(
 def _optimise_case_reporting(
     study: Study, case: Case, out: Path, resume: bool, reporting: bool
 ) -> list[TopologyRun]:
-    """`_optimise_case` in a worker process, its progress sent to the caller."""
-    return _optimise_case(study, case, out, resume, report if reporting else None)
+    """`_optimise_case` in a worker process, its progress sent to the caller (which it
+    checks is still there each generation, reporting or not)."""
+    return _optimise_case(study, case, out, resume, report if reporting else check_parent)
 
 
 def _per_run(
