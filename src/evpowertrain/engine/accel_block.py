@@ -18,19 +18,18 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from evpowertrain.engine.block_kernel import grid_cell
 from evpowertrain.engine.columns import ADHESION, OK, SPEED, TORQUE
 from evpowertrain.engine.cycle_kernel import overspeed
-from evpowertrain.engine.lanes import LANES, bool_lanes, int_lanes, lanes, uint_lanes
-
-
-@njit(cache=True)
-def _cell(x, top_cell):
-    """The envelope interval (unsigned) of grid coordinate x: min(int(x), top_cell) for x >= 0,
-    and in range whatever x is (0 below, top_cell for NaN), so that a lane whose result is
-    discarded never reads outside the table."""
-    x = x if x < top_cell else top_cell
-    x = x if x > 0.0 else 0.0
-    return np.uint64(np.int64(x))
+from evpowertrain.engine.lanes import (
+    LANES,
+    axle_lanes,
+    bool_axle_lanes,
+    bool_lanes,
+    int_lanes,
+    lanes,
+    uint_axle_lanes,
+)
 
 
 @njit(parallel=True, cache=True)
@@ -51,8 +50,7 @@ def accel_block(start, designs, maps, accel, out):
     target, steps = accel.accel_target_mps, accel.accel_steps
     dv = target / steps
     env = maps.envelope_motoring
-    cells = env.shape[1] - 1  # envelope intervals
-    top_cell = float(cells - 1)  # the last interval's lower end
+    cells = float(env.shape[1] - 1)  # envelope intervals
     one = np.uint64(1)
 
     # Per-lane constants.
@@ -66,21 +64,14 @@ def accel_block(start, designs, maps, accel, out):
     grip_r = lanes()  # mu m g (1 - s_f) (N)
     lift_f = lanes()  # 1 + mu h / L
     lift_r = lanes()  # 1 - mu h / L
-    # Per axle: front, rear.
-    driven_f = bool_lanes()
-    driven_r = bool_lanes()
-    machines_f = lanes()
-    machines_r = lanes()
-    ratio_f = lanes()
-    ratio_r = lanes()
-    eta_f = lanes()
-    eta_r = lanes()
-    peak_f = lanes()
-    peak_r = lanes()
-    top_f = lanes()  # speed limit (rad/s)
-    top_r = lanes()
-    kind_f = uint_lanes()  # map row
-    kind_r = uint_lanes()
+    # Per axle, a lane each (front [0, LANES), rear [LANES, 2 LANES)).
+    driven = bool_axle_lanes()
+    machines = axle_lanes()
+    ratio = axle_lanes()
+    eta = axle_lanes()
+    peak = axle_lanes()
+    top = axle_lanes()  # speed limit (rad/s)
+    kind = uint_axle_lanes()  # map row
     # Per-lane state.
     done = bool_lanes()  # failed, or a padding lane past the batch
     status = int_lanes()
@@ -88,10 +79,8 @@ def accel_block(start, designs, maps, accel, out):
     total = lanes()
     previous = lanes()
     # Per-lane values of one speed point.
-    push_f = lanes()  # the machines' force at the wheels (N)
-    push_r = lanes()
-    fast_f = bool_lanes()  # over the speed limit
-    fast_r = bool_lanes()
+    push = axle_lanes()  # each axle's machines' force at the wheels (N)
+    fast = bool_axle_lanes()  # over the speed limit
     resistance = lanes()  # road load (N)
     force = lanes()  # net accelerating force (N)
     moves = bool_lanes()  # the machines alone beat the road load
@@ -111,31 +100,27 @@ def accel_block(start, designs, maps, accel, out):
         grip_r[j] = friction * weight * (1.0 - share)
         lift_f[j] = 1.0 + k
         lift_r[j] = 1.0 - k
-        driven_f[j] = designs.machines[d, 0] > 0
-        driven_r[j] = designs.machines[d, 1] > 0
-        machines_f[j] = designs.machines[d, 0]
-        machines_r[j] = designs.machines[d, 1]
-        ratio_f[j] = designs.gear_ratio[d, 0]
-        ratio_r[j] = designs.gear_ratio[d, 1]
-        eta_f[j] = designs.gear_efficiency[d, 0]
-        eta_r[j] = designs.gear_efficiency[d, 1]
-        peak_f[j] = designs.peak_torque_nm[d, 0]
-        peak_r[j] = designs.peak_torque_nm[d, 1]
-        top_f[j] = designs.max_speed_rad_s[d, 0]
-        top_r[j] = designs.max_speed_rad_s[d, 1]
-        kind_f[j] = np.uint64(designs.map_id[d, 0])
-        kind_r[j] = np.uint64(designs.map_id[d, 1])
+        for a in range(2):
+            at = a * LANES + j
+            driven[at] = designs.machines[d, a] > 0
+            machines[at] = designs.machines[d, a]
+            ratio[at] = designs.gear_ratio[d, a]
+            eta[at] = designs.gear_efficiency[d, a]
+            peak[at] = designs.peak_torque_nm[d, a]
+            top[at] = designs.max_speed_rad_s[d, a]
+            kind[at] = np.uint64(designs.map_id[d, a])
+            push[at] = 0.0
+            fast[at] = False
         done[j] = j >= n
         status[j] = OK
         reached[j] = 0.0
         total[j] = 0.0
         previous[j] = 0.0
-        push_f[j] = push_r[j] = 0.0
-        fast_f[j] = fast_r[j] = False
-    any_f = any_r = any_adhesion = False
+    any_axle = np.zeros(2, dtype=np.bool_)
+    any_adhesion = False
     for j in range(n):
-        any_f |= driven_f[j]
-        any_r |= driven_r[j]
+        any_axle[0] |= driven[j]
+        any_axle[1] |= driven[LANES + j]
         any_adhesion |= adhesion[j]
 
     for i in range(steps + 1):
@@ -144,38 +129,30 @@ def accel_block(start, designs, maps, accel, out):
         # Each axle's force at the wheels (N), where any design of the block drives it:
         # eq. (4), the envelope at the machine speed (`envelope_torque_nm`), the axle's wheel
         # torque (`axle_capacity_nm`).
-        if any_f:
+        for a in range(2):
+            if not any_axle[a]:
+                continue
             for j in range(LANES):
-                speed = v / radius[j] * ratio_f[j]
-                x = (0.0 if speed < 0.0 else speed) / top_f[j] * cells
-                cell = _cell(x, top_cell)
-                f = x - cell
-                lo, hi = env[kind_f[j], cell], env[kind_f[j], cell + one]
-                limit = 0.0 if speed > top_f[j] else ((1.0 - f) * lo + f * hi) * peak_f[j]
-                cap = machines_f[j] * limit * ratio_f[j] * eta_f[j]
-                push_f[j] = cap / radius[j] if driven_f[j] else 0.0
-                fast_f[j] = driven_f[j] & overspeed(speed, top_f[j])
-        if any_r:
-            for j in range(LANES):
-                speed = v / radius[j] * ratio_r[j]
-                x = (0.0 if speed < 0.0 else speed) / top_r[j] * cells
-                cell = _cell(x, top_cell)
-                f = x - cell
-                lo, hi = env[kind_r[j], cell], env[kind_r[j], cell + one]
-                limit = 0.0 if speed > top_r[j] else ((1.0 - f) * lo + f * hi) * peak_r[j]
-                cap = machines_r[j] * limit * ratio_r[j] * eta_r[j]
-                push_r[j] = cap / radius[j] if driven_r[j] else 0.0
-                fast_r[j] = driven_r[j] & overspeed(speed, top_r[j])
+                at = a * LANES + j
+                speed = v / radius[j] * ratio[at]
+                x = (0.0 if speed < 0.0 else speed) / top[at] * cells
+                cell, f = grid_cell(x, cells)
+                row = np.uint64(cell)
+                lo, hi = env[kind[at], row], env[kind[at], row + one]
+                limit = 0.0 if speed > top[at] else ((1.0 - f) * lo + f * hi) * peak[at]
+                cap = machines[at] * limit * ratio[at] * eta[at]
+                push[at] = cap / radius[j] if driven[at] else 0.0
+                fast[at] = driven[at] & overspeed(speed, top[at])
         for j in range(LANES):
             resistance[j] = road_a[j] + road_b[j] * v + road_c[j] * v * v
             net = -resistance[j]
-            net = net + push_f[j] if driven_f[j] else net
-            net = net + push_r[j] if driven_r[j] else net
+            net = net + push[j] if driven[j] else net
+            net = net + push[LANES + j] if driven[LANES + j] else net
             force[j] = net
             moves[j] = net > 0.0
         if any_adhesion:  # `traction_net_force_n`, its cases as selects
             for j in range(LANES):
-                pf, pr, r = push_f[j], push_r[j], resistance[j]
+                pf, pr, r = push[j], push[LANES + j], resistance[j]
                 best = force[j]
                 cand = (grip_f[j] + pr - r) / lift_f[j]
                 best = min(best, cand) if pf > 0.0 else best
@@ -186,7 +163,7 @@ def accel_block(start, designs, maps, accel, out):
                 force[j] = best if adhesion[j] else force[j]
         alive = 0
         for j in range(LANES):
-            code = SPEED if fast_f[j] | fast_r[j] else OK
+            code = SPEED if fast[j] | fast[LANES + j] else OK
             stalled = (code == OK) & (force[j] <= 0.0)
             code = (ADHESION if moves[j] else TORQUE) if stalled else code
             integrand = mass[j] / force[j]  # eq. (28)

@@ -83,7 +83,7 @@ def simulate_blocks(designs, maps, battery, split, steps, out):
 
 
 @njit(cache=True)
-def _cell(x, top):
+def grid_cell(x, top):
     """Cell and fraction of grid coordinate x clamped to [0, top] (top >= 1 a whole number):
     the reference's min(max(x, 0), top), min(int(x), top - 1) and x - cell, the cell a whole
     float (an index is made of it once, where it is used). A NaN (the look-ups of a lane whose
@@ -128,7 +128,7 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
     nt = float(n_torque)
     # (numba makes a float of a signed and an unsigned integer: these are unsigned)
     one, nt_u = np.uint64(1), np.uint64(n_torque)
-    zero_col, zero_fy = _cell(half, top_y)
+    zero_col, zero_fy = grid_cell(half, top_y)
     idle = np.empty(n_maps * n_speed)
     for q in range(n_maps * n_speed):
         zero_at = np.uint64(q * n_torque + zero_col)
@@ -324,8 +324,8 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                     w_machine = w_wheel[j] * gear[at]
                     top = w_max[at]
                     u = w_machine / top  # (the reference's min(w, top) / top, max(w, 0) / top)
-                    i, fx = _cell(min(u, 1.0) * top_u, top_u)
-                    ei, ef = _cell(u * top_e, top_e)
+                    i, fx = grid_cell(min(u, 1.0) * top_u, top_u)
+                    ei, ef = grid_cell(u * top_e, top_e)
                     e0 = env_at[at] + ei + (0.0 if t_wheel[j] >= 0.0 else generating)
                     e0_u = np.uint64(e0)
                     env = ((1.0 - ef) * envelope[e0_u] + ef * envelope[e0_u + one]) * peak[at]
@@ -413,7 +413,7 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                         for a in range(2):
                             at = a * LANES + j
                             part = x[j] if a == 0 else 1.0 - x[j]
-                            ci, cf = _cell(half + slope[at] * part, top_y)
+                            ci, cf = grid_cell(half + slope[at] * part, top_y)
                             base = np.uint64(row_base[at] + ci)
                             grid = _bilinear(
                                 frac[at], cf, loss[base], loss[base + one],
@@ -475,7 +475,7 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                     regen = grip_down[at] if adh and tw < -grip_a else needed
                     regen = max(regen * fade[j], env)
                     t_m = drive if traction else regen
-                    ci, cf = _cell(t_m * to_column[at] + half, top_y)
+                    ci, cf = grid_cell(t_m * to_column[at] + half, top_y)
                     base = np.uint64(row_base[at] + ci)
                     grid = _bilinear(
                         frac[at], cf, loss[base], loss[base + one],
@@ -528,11 +528,11 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
         # Battery, eq. (8)-(13).
         moved = 0
         for j in range(LANES):
-            oi, of = _cell(soc[j] * top_soc, top_soc)
+            oi, of = grid_cell(soc[j] * top_soc, top_soc)
             moved += oi != ocv_cell[j]
         if moved > 0:
             for j in range(LANES):
-                oi, of = _cell(soc[j] * top_soc, top_soc)
+                oi, of = grid_cell(soc[j] * top_soc, top_soc)
                 o0 = np.uint64(oi)
                 ocv_cell[j] = oi
                 ocv_low[j] = ocv_table[o0]
@@ -541,7 +541,7 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
         for j in range(LANES):
             p_bat = electric[j] + aux[j]
             r = r_bat[j]
-            oi, of = _cell(soc[j] * top_soc, top_soc)
+            oi, of = grid_cell(soc[j] * top_soc, top_soc)
             ocv = (ocv_low[j] + of * (ocv_high[j] - ocv_low[j])) * cells_series[j]
             most = ocv * ocv * quarter_per_r[j]
             short = ocv * ocv - 4.0 * p_bat * r < 0.0

@@ -62,3 +62,7 @@ uint_lanes = stack_array(types.uint64, LANES, "uint_lanes")
 axle_lanes = stack_array(types.float64, 2 * LANES, "axle_lanes")
 #: An int64 array of a lane per axle.
 int_axle_lanes = stack_array(types.int64, 2 * LANES, "int_axle_lanes")
+#: A bool array of a lane per axle.
+bool_axle_lanes = stack_array(types.boolean, 2 * LANES, "bool_axle_lanes")
+#: A uint64 array of a lane per axle, for table indices.
+uint_axle_lanes = stack_array(types.uint64, 2 * LANES, "uint_axle_lanes")
