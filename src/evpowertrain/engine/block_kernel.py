@@ -23,7 +23,7 @@ No fast-math. The torque split's search and its inputs (wheel speed and torque, 
 capacities) are the reference's operations in the reference's order, so that its choice of
 share is the reference's to the bit (a search can turn the other way on a rounding); elsewhere
 a division by a design's constant is a multiplication by its reciprocal, made once per block,
-which leaves results within about 1e-12 of the reference's. The tests hold the two kernels to
+which leaves results within rounding of the reference's. The tests hold the two kernels to
 1e-9 on random designs of every topology, every packaged cycle and every option. A block
 past the last design is filled with copies of the last design, whose results are not written.
 No trace: a trace comes from the reference kernel.
