@@ -18,6 +18,7 @@ from evpowertrain.reporting.front_figures import (
     front_figure,
     hypervolume_figure,
     save,
+    topology_style,
 )
 from evpowertrain.reporting.map_figures import draw_operating_points, operating_points_figure
 
@@ -102,6 +103,32 @@ def test_a_figure_drawn_twice_gives_the_same_bytes(
             assert b"Matplotlib v" not in data  # no version: same bytes after an upgrade
         else:
             assert data.startswith(b"\x89PNG") and b"Software" not in data
+
+
+OKABE_ITO = {"#0072B2", "#E69F00", "#009E73", "#CC79A7", "#D55E00", "#56B4E9", "#F0E442", "#000000"}
+
+
+def test_topologies_are_coloured_from_the_colour_blind_safe_palette():
+    paper = ("SM-SA", "DM-DA", "IWM-SA", "IWM-DA")
+    colours = [topology_style(t)[1] for t in paper]
+    assert colours == ["#0072B2", "#E69F00", "#009E73", "#CC79A7"]
+    others = ("A", "B", "C", "D")
+    spares = [topology_style(t, paper + others)[1] for t in others]
+    assert set(colours + spares) == OKABE_ITO
+    assert [topology_style(t)[0] for t in paper] == ["o", "s", "^", "D"]
+
+
+def test_the_figures_are_drawn_in_those_colours(tmp_path, fronts, history, leaf, operating_points):
+    written = {
+        p.name: p.read_text()
+        for p in _write_each(tmp_path, fronts, history, leaf, operating_points)
+        if p.suffix == ".svg"
+    }
+    assert "#0072b2" in written["front.svg"] and "#009e73" in written["front.svg"]
+    assert "#d55e00" in written["operating_points.svg"]  # the front axle's points
+    for text in written.values():
+        for old in ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728"):  # matplotlib's tab: colours
+            assert old not in text
 
 
 def test_drawing_returns_a_figure_a_notebook_can_show(fronts, history, leaf, operating_points):

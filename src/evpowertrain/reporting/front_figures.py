@@ -37,13 +37,16 @@ FILE_METADATA: dict[str, dict[str, str | None]] = {
 }
 
 #: Marker and colour of the paper's four topologies; other topologies take the next free pair.
+#: Colours: the Okabe-Ito palette, safe for colour-blind readers (Okabe & Ito (2008), "Color
+#: Universal Design"); red and green are not paired.
 TOPOLOGY_STYLE: dict[str, tuple[str, str]] = {
-    "SM-SA": ("o", "tab:blue"),
-    "DM-DA": ("s", "tab:orange"),
-    "IWM-SA": ("^", "tab:green"),
-    "IWM-DA": ("D", "tab:red"),
+    "SM-SA": ("o", "#0072B2"),  # blue
+    "DM-DA": ("s", "#E69F00"),  # orange
+    "IWM-SA": ("^", "#009E73"),  # bluish green
+    "IWM-DA": ("D", "#CC79A7"),  # reddish purple
 }
-_SPARE_STYLES = [("v", "tab:purple"), ("P", "tab:brown"), ("X", "tab:pink"), ("*", "tab:gray")]
+#: The rest of the Okabe-Ito palette: vermillion, sky blue, yellow, black.
+_SPARE_STYLES = [("v", "#D55E00"), ("P", "#56B4E9"), ("X", "#F0E442"), ("*", "#000000")]
 #: Which metric goes on the x axis of a pair (earlier = x): time and energy as in Figures 13-14.
 X_AXIS_ORDER = ("accel", "energy", "cost", "range", "mass")
 

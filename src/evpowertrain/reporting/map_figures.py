@@ -55,7 +55,8 @@ def draw_operating_points(vehicle: Vehicle, points: pd.DataFrame) -> Figure:
         )
         ax.plot(env_rpm, env_t, "k-", lw=1.2)
         ax.plot(env_rpm, -env_t, "k-", lw=1.2)
-        for axle, marker, colour in (("front", "o", "tab:red"), ("rear", "x", "tab:orange")):
+        # Okabe-Ito vermillion and blue: a pair told apart by colour-blind readers too.
+        for axle, marker, colour in (("front", "o", "#D55E00"), ("rear", "x", "#0072B2")):
             pts = sel[sel["axle"] == axle]
             if len(pts):
                 label = f"{axle}: {pts['machine_kw'].iloc[0]:g} kW {pts['drive'].iloc[0]}"
