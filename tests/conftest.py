@@ -23,3 +23,49 @@ def problem(study):
     from evpowertrain.optimisation.run import problem_for
 
     return problem_for(study, study.cases[0], "IWM-SA")
+
+
+#: A small study for the explorer's tests: two topologies, two payload cases and the paper's
+#: Table 6 and Table 7 optima, on a budget that runs in seconds.
+EXPLORER_STUDY = """
+name = "explorer-small"
+description = "A small study for the explorer's tests."
+topologies = ["SM-SA", "IWM-SA"]
+objectives = ["energy", "accel", "cost"]
+seed = 3
+[[constraints]]
+metric = "range"
+min = 175.0
+[[cases]]
+name = "unladen"
+[[cases]]
+name = "full_payload"
+payload_kg = 395.0
+[algorithm]
+population = 24
+generations = 6
+[[optima]]
+name = "table6"
+minimise = "energy"
+constraints = [{ metric = "accel", max = 9.9 }]
+[[optima]]
+name = "table7"
+minimise = "cost"
+constraints = [{ metric = "energy", max = 16.45 }]
+"""
+
+
+@pytest.fixture(scope="session")
+def explorer_run(tmp_path_factory):
+    """The small explorer study run by `evpt optimise` (which writes explorer.html too): its
+    output folder."""
+    from typer.testing import CliRunner
+
+    from evpowertrain.cli import app
+
+    folder = tmp_path_factory.mktemp("explorer")
+    (folder / "small.toml").write_text(EXPLORER_STUDY)
+    out = folder / "out"
+    done = CliRunner().invoke(app, ["optimise", str(folder / "small.toml"), "--out", str(out)])
+    assert done.exit_code == 0, done.output
+    return out

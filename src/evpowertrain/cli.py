@@ -456,6 +456,30 @@ def report_command(
         console.print(_literal(f"  {f}"))
 
 
+@app.command("explore")
+def explore_command(
+    results: Annotated[
+        Path, typer.Argument(help="results folder of evpt optimise / study paper / sweep")
+    ],
+    designs_per_front: Annotated[
+        int,
+        typer.Option(
+            help="designs per front whose cycle traces the page holds (spread along the "
+            "front; the study's constrained optima are always added)"
+        ),
+    ] = 10,
+) -> None:
+    """Write RESULTS/explorer.html: an interactive page of the study's fronts, constraints,
+    optima and each design's cycle trace, which opens offline in any browser."""
+    from evpowertrain.explorer import write_explorer
+
+    with _stage_spinner() as on_stage:
+        on_stage("simulating the detail traces and writing the page")
+        path = write_explorer(results, designs_per_front)
+    size = path.stat().st_size / 1e6
+    console.print(_literal(f"explorer written: {path} ({size:.1f} MB); open it in a browser"))
+
+
 MAP_FIT_HELP = "\n\n".join(
     [
         "Fit a physical loss model of a machine and its inverter (copper loss with "

@@ -15,6 +15,7 @@ import pandas as pd
 from evpowertrain import files as atomic
 from evpowertrain import results
 from evpowertrain.errors import EvptError, invalid
+from evpowertrain.explorer import write_explorer
 from evpowertrain.files import output_folder
 from evpowertrain.machine_fit.fit import FitResult
 from evpowertrain.model.topology import topology as find_topology
@@ -146,6 +147,9 @@ def _run_locked(
         extension=extension,
         compare=base,
     )
+    if on_stage:
+        on_stage("explorer page")
+    files.append(write_explorer(out))
     result = StudyResult(out, fronts, history, files, infeasible=infeasible)
     result.seconds = time.perf_counter() - start
     return result

@@ -1,0 +1,50 @@
+"""The interactive explorer of a study's results: `explorer.html`, one self-contained page
+(plotly) written from a results folder, with no server and no network.
+
+    from evpowertrain.explorer import write_explorer
+    write_explorer("results/paper")    # -> results/paper/explorer.html
+
+`data` reads what the page shows, `details` simulates the traces of its detail view,
+`figures` builds its plotly figures, `page` puts it together; the page's own script
+(`assets/explorer.js`) only links the views.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from evpowertrain.errors import EvptError, invalid
+from evpowertrain.explorer.data import is_study_folder
+from evpowertrain.explorer.details import DEFAULT_DESIGNS_PER_FRONT
+from evpowertrain.explorer.page import EXPLORER_FILE, write_study_explorer
+
+__all__ = ["DEFAULT_DESIGNS_PER_FRONT", "EXPLORER_FILE", "write_explorer"]
+
+#: The most designs per front whose traces a page may hold (each adds some 60 kB).
+MAX_DESIGNS_PER_FRONT = 200
+
+
+def write_explorer(out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER_FRONT) -> Path:
+    """Write `out/explorer.html` from the results saved in `out`; returns its path.
+
+    `out` is the folder of `evpt optimise` or `evpt study paper` (study.json, fronts.csv,
+    hypervolume.csv and the report's tables; sweep_front.csv from `evpt sweep` is shown too).
+    Anything else, or half-written results, is an `EvptError` saying what is missing."""
+    if (
+        isinstance(designs_per_front, bool)
+        or not isinstance(designs_per_front, int)
+        or not (0 <= designs_per_front <= MAX_DESIGNS_PER_FRONT)
+    ):
+        raise invalid(
+            "designs per front", designs_per_front, f"a whole number 0-{MAX_DESIGNS_PER_FRONT}"
+        )
+    folder = Path(out)
+    if not folder.is_dir():
+        raise EvptError(f"results folder = '{folder}' is not allowed: it does not exist")
+    if is_study_folder(folder):
+        return write_study_explorer(folder, designs_per_front)
+    raise EvptError(
+        f"results folder = '{folder}' is not allowed: it holds no results to explore "
+        "(a folder written by evpt optimise or evpt study paper: study.json, fronts.csv, "
+        "hypervolume.csv)"
+    )

@@ -1,0 +1,289 @@
+"""What the explorer shows of an optimisation study, read from its saved results folder: each
+case and topology's front (with a design id per row), the case study, the study's constrained
+optima, the hypervolume per generation, the guideline scores and the reference sweeps, as plain
+arrays and numbers ready for the page.
+
+A design's id is `<case>/<topology>/<k>`: its k-th row (from 0) among that case and topology's
+rows of `fronts.csv`, in the file's order.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.colors import to_hex
+
+from evpowertrain.errors import EvptError
+from evpowertrain.optimisation.objectives import METRICS
+from evpowertrain.optimisation.study import Study
+from evpowertrain.reporting.front_figures import topology_style
+from evpowertrain.reporting.optima import case_study_table, optimum_table
+from evpowertrain.results import REQUIRED_FILES, SavedResults, read_results
+
+#: The metrics the explorer plots and constrains, in the order of its controls.
+EXPLORER_METRICS = ("energy", "accel", "cost", "range")
+#: Design variables with their labels and units, as in fronts.csv (absent ones are left out).
+VARIABLES = (
+    ("front_kw", "front machine", "kW"),
+    ("front_ratio", "front gear ratio", "-"),
+    ("rear_kw", "rear machine", "kW"),
+    ("rear_ratio", "rear gear ratio", "-"),
+    ("battery_kwh", "battery", "kWh"),
+    ("cells_series", "cells in series", "-"),
+    ("cells_parallel", "cells in parallel", "-"),
+    ("mass_kg", "vehicle mass", "kg"),
+)
+
+
+def design_id(case: str, topology: str, k: int) -> str:
+    """The id of the k-th row (from 0) of `case` and `topology` in fronts.csv."""
+    return f"{case}/{topology}/{k}"
+
+
+@dataclass(frozen=True)
+class Front:
+    """One case and topology's rows of fronts.csv, in the file's order, with their ids."""
+
+    case: str
+    topology: str
+    rows: pd.DataFrame  # reset index: row k has id design_id(case, topology, k)
+
+    def ids(self) -> list[str]:
+        return [design_id(self.case, self.topology, k) for k in range(len(self.rows))]
+
+
+@dataclass(frozen=True)
+class StudyResults:
+    """A study's saved results as the explorer reads them."""
+
+    results: SavedResults
+    fronts: list[Front]
+
+    @property
+    def study(self) -> Study:
+        return self.results.study
+
+    def front(self, case: str, topology: str) -> Front | None:
+        for f in self.fronts:
+            if f.case == case and f.topology == topology:
+                return f
+        return None
+
+
+def read_study_results(out: Path) -> StudyResults:
+    """The results folder `out` of `evpt optimise` / `evpt study paper`, whole: an `EvptError`
+    naming what is missing or unreadable otherwise."""
+    results = read_results(out)
+    pareto = results.pareto
+    fronts = []
+    for case in results.study.cases:
+        for topo in results.study.topologies:
+            rows = pareto[(pareto["case"] == case.name) & (pareto["topology"] == topo)]
+            fronts.append(Front(case.name, topo, rows.reset_index(drop=True)))
+    return StudyResults(results, fronts)
+
+
+def is_study_folder(out: Path) -> bool:
+    """Does `out` hold (at least part of) an optimisation run's results?"""
+    return any((out / name).exists() for name in REQUIRED_FILES)
+
+
+def metric_info(study: Study) -> dict[str, dict]:
+    """Column, label, unit and sense of each explorer metric, with the study's cycles."""
+    names = {"energy": study.energy_cycle.upper(), "range": study.range_cycle.upper()}
+    out = {}
+    for name in EXPLORER_METRICS:
+        m = METRICS[name]
+        label = {"energy": f"{names['energy']} energy", "range": f"{names['range']} range"}.get(
+            name, m.label
+        )
+        out[name] = {
+            "column": m.column(study.range_cycle),
+            "label": label,
+            "unit": m.unit,
+            "maximise": m.maximise,
+        }
+    return out
+
+
+def _numbers(values: pd.Series | np.ndarray) -> list[float | None]:
+    """Floats for JSON, None where not finite."""
+    return [float(v) if math.isfinite(float(v)) else None for v in np.asarray(values, float)]
+
+
+def front_columns(front: Front, metrics: dict[str, dict]) -> dict:
+    """One front as arrays for the page: ids, metrics by short name, variables by column."""
+    rows = front.rows
+    out: dict = {
+        "ids": front.ids(),
+        "feasible": [bool(v) for v in rows["feasible"]],
+        "on_bound": [str(v) for v in rows.get("on_bound", pd.Series("", index=rows.index))],
+        "metrics": {name: _numbers(rows[m["column"]]) for name, m in metrics.items()},
+        "variables": {
+            column: _numbers(rows[column])
+            for column, _, _ in VARIABLES
+            if column in rows and rows[column].notna().any()
+        },
+    }
+    return out
+
+
+def case_study_points(study: Study, metrics: dict[str, dict]) -> dict[str, dict]:
+    """The case-study vehicle evaluated in each case: its metrics, variables and feasibility."""
+    table = case_study_table(study)
+    out = {}
+    for _, row in table.iterrows():
+        out[str(row["case"])] = {
+            "topology": str(row["topology"]),
+            "feasible": bool(row["feasible"]),
+            "reason": str(row.get("infeasible_reason", "") or ""),
+            "metrics": {n: _numbers([row[m["column"]]])[0] for n, m in metrics.items()},
+            "variables": {
+                c: _numbers([row[c]])[0] for c, _, _ in VARIABLES if c in row and pd.notna(row[c])
+            },
+        }
+    return out
+
+
+def optima_settings(study: Study) -> list[dict]:
+    """The study's constrained optima as control settings: what is minimised and the limits."""
+    out = []
+    for o in study.optima:
+        limits: dict[str, dict[str, float | None]] = {}
+        for c in o.constraints:
+            if c.metric not in EXPLORER_METRICS:
+                continue
+            limits.setdefault(c.metric, {"min": None, "max": None})
+            if c.min is not None:
+                limits[c.metric]["min"] = c.min
+            if c.max is not None:
+                limits[c.metric]["max"] = c.max
+        described = " and ".join(c.describe(study.range_cycle) for c in o.constraints)
+        out.append(
+            {
+                "name": o.name,
+                "minimise": o.minimise,
+                "limits": limits,
+                "label": f"{o.name}: least {o.minimise} with {described}",
+            }
+        )
+    return out
+
+
+def optimum_ids(data: StudyResults) -> dict[str, list[str]]:
+    """The design id of each of the study's constrained optima, per optimum name (those found),
+    picked by `reporting.optima.optimum_table` from the saved fronts."""
+    study = data.study
+    pareto = pd.concat(
+        [f.rows.assign(_k=np.arange(len(f.rows))) for f in data.fronts], ignore_index=True
+    )
+    out: dict[str, list[str]] = {}
+    for o in study.optima:
+        table = optimum_table(pareto, o, study.range_cycle)
+        ids = []
+        for _, row in table[table["found"].astype(bool)].iterrows():
+            front = data.front(str(row["case"]), str(row["topology"]))
+            if front is None:
+                continue
+            ids.append(_match(front, row, METRICS[o.minimise].column(study.range_cycle)))
+        out[o.name] = ids
+    return out
+
+
+def _match(front: Front, row: pd.Series, target: str) -> str:
+    """The id of the front row that `optimum_table` picked (the first with its exact value)."""
+    hits = np.flatnonzero(front.rows[target].to_numpy() == row[target])
+    if hits.size == 0:  # optimum_table copies the row's values, so this does not happen
+        raise EvptError(f"optimum of {front.case} {front.topology} not found on its front")
+    return design_id(front.case, front.topology, int(hits[0]))
+
+
+def history_lines(results: SavedResults) -> dict[str, dict[str, dict]]:
+    """Hypervolume per generation, per case and topology."""
+    out: dict[str, dict[str, dict]] = {}
+    for (case, topo), runs in results.history.groupby(["case", "topology"], sort=False):
+        out.setdefault(str(case), {})[str(topo)] = {
+            "generation": [int(g) for g in runs["generation"]],
+            "hypervolume": _numbers(runs["hypervolume"]),
+        }
+    return out
+
+
+def guideline_rows(results: SavedResults) -> list[dict]:
+    """Each guideline (case and objective set) with every topology's score relative to the
+    best, in % (100 = the best; for a minimised metric best/value, for a hypervolume
+    value/best)."""
+    rows = []
+    for _, g in results.guidelines.iterrows():
+        scores = _parse_values(str(g.get("values", "")))
+        if not scores:
+            continue
+        best = max(scores.values()) if g["kind"] != "single" else min(scores.values())
+        relative = {
+            t: (100.0 * (best / v if g["kind"] == "single" else v / best)) if v else None
+            for t, v in scores.items()
+        }
+        rows.append(
+            {
+                "case": str(g["case"]),
+                "objectives": str(g["objectives"]),
+                "measure": str(g["measure"]),
+                "best": str(g["best"]),
+                "paper_best": "" if pd.isna(g.get("paper_best")) else str(g.get("paper_best")),
+                "scores": scores,
+                "relative_pct": relative,
+            }
+        )
+    return rows
+
+
+def _parse_values(text: str) -> dict[str, float]:
+    """'IWM-SA 15.47; SM-SA 16.09' -> {'IWM-SA': 15.47, 'SM-SA': 16.09}."""
+    out = {}
+    for part in text.split(";"):
+        name, _, value = part.strip().rpartition(" ")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            continue
+    return out
+
+
+def sweep_points(results: SavedResults, metrics: dict[str, dict]) -> dict[str, dict[str, dict]]:
+    """The reference sweeps' fronts per case and topology (metrics only)."""
+    table = results.sweep_pareto
+    out: dict[str, dict[str, dict]] = {}
+    if table is None or table.empty:
+        return out
+    for (case, topo), rows in table.groupby(["case", "topology"], sort=False):
+        out.setdefault(str(case), {})[str(topo)] = {
+            name: _numbers(rows[m["column"]]) for name, m in metrics.items()
+        }
+    return out
+
+
+def topology_colours(topologies: Sequence[str]) -> dict[str, dict[str, str]]:
+    """Colour and marker of each topology, the same as the static figures'."""
+    out = {}
+    for topo in topologies:
+        marker, colour = topology_style(topo, topologies)
+        out[topo] = {"colour": to_hex(colour), "marker": _PLOTLY_SYMBOL.get(marker, "circle")}
+    return out
+
+
+#: matplotlib marker -> plotly symbol (2-D; scatter3d knows fewer and takes the nearest).
+_PLOTLY_SYMBOL = {
+    "o": "circle",
+    "s": "square",
+    "^": "triangle-up",
+    "D": "diamond",
+    "v": "triangle-down",
+    "P": "cross",
+    "X": "x",
+    "*": "star",
+}

@@ -1,0 +1,191 @@
+"""The explorer's page and its data, without a browser (tests/test_explorer_browser.py opens
+it): what `evpt explore` and a study's run write, the designs it holds traces of, the numbers
+of the detail view checked against the engine, and the one-line errors of folders that hold no
+whole results."""
+
+import base64
+import json
+import re
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from evpowertrain.cli import run
+from evpowertrain.errors import EvptError
+from evpowertrain.explorer import EXPLORER_FILE, details, write_explorer
+from evpowertrain.explorer import data as saved
+from evpowertrain.model.motor_map import RPM_PER_RAD_S
+
+
+def page_data(path):
+    """The JSON data embedded in an explorer page."""
+    text = path.read_text(encoding="utf-8")
+    found = re.search(r'<script id="evpt-data" type="application/json">(.*?)</script>', text, re.S)
+    assert found, "no data in the page"
+    return json.loads(found.group(1).replace("<\\/", "</"))
+
+
+@pytest.fixture(scope="module")
+def payload(explorer_run):
+    return page_data(explorer_run / EXPLORER_FILE)
+
+
+def floats(b64):
+    return np.frombuffer(base64.b64decode(b64), dtype="<f4")
+
+
+def test_a_run_writes_a_self_contained_page(explorer_run):
+    page = (explorer_run / EXPLORER_FILE).read_text(encoding="utf-8")
+    assert "<script src=" not in page and "<link " not in page  # nothing loaded from outside
+    assert "Plotly.newPlot" in page and "window.evptReady = true" in page
+    assert (explorer_run / EXPLORER_FILE).stat().st_size < 25e6
+
+
+def test_every_front_row_is_in_the_page_with_its_id(payload, explorer_run):
+    fronts = pd.read_csv(explorer_run / "fronts.csv")
+    for (case, topo), rows in fronts.groupby(["case", "topology"]):
+        front = payload["fronts"][case][topo]
+        assert front["ids"] == [f"{case}/{topo}/{k}" for k in range(len(rows))]
+        assert front["metrics"]["energy"] == pytest.approx(rows["energy_kwh_per_100km"].tolist())
+        assert front["feasible"] == rows["feasible"].tolist()
+
+
+def test_the_optima_the_page_names_are_the_rows_of_the_optima_tables(payload, explorer_run):
+    fronts = pd.read_csv(explorer_run / "fronts.csv")
+    for name in ("table6", "table7"):
+        table = pd.read_csv(explorer_run / f"{name}.csv")
+        found = table[(table["design"] == "optimum") & table["found"]]
+        assert len(payload["optimum_ids"][name]) == len(found)
+        for ident, (_, row) in zip(payload["optimum_ids"][name], found.iterrows(), strict=True):
+            case, topo, k = ident.split("/")
+            assert (case, topo) == (row["case"], row["topology"])
+            design = fronts[(fronts["case"] == case) & (fronts["topology"] == topo)].iloc[int(k)]
+            # the optima tables are written to 6 significant digits
+            assert design["cost_usd"] == pytest.approx(row["cost_usd"], rel=1e-5)
+            assert design["energy_kwh_per_100km"] == pytest.approx(
+                row["energy_kwh_per_100km"], rel=1e-5
+            )
+
+
+def test_the_page_holds_traces_of_the_thinned_designs_and_every_optimum(payload):
+    ids = set(payload["details"])
+    for optimum in payload["optimum_ids"].values():
+        assert set(optimum) <= ids
+    for case, fronts in payload["fronts"].items():
+        for topo, front in fronts.items():
+            mine = {i for i in ids if i.startswith(f"{case}/{topo}/")}
+            assert len(mine) >= min(payload["designs_per_front"], len(front["ids"]))
+
+
+def test_thinning_spreads_picks_evenly_and_keeps_both_ends():
+    rows = pd.DataFrame({"accel_0_100_s": [9.0, 5.0, 7.0, 6.0, 8.0, 4.0, 10.0]})
+    front = saved.Front("c", "SM-SA", rows)
+    picks = details.thinned(front, 3, "accel_0_100_s")
+    assert picks == [5, 2, 6]  # ranks 0, 3 and 6 of 7: the quickest (4 s), 7 s, the slowest
+    assert details.thinned(front, 10, "accel_0_100_s") == [5, 1, 3, 2, 4, 0, 6]
+    assert details.thinned(front, 0, "accel_0_100_s") == []
+
+
+def test_the_energy_balance_adds_up_to_the_energy_drawn_from_the_cells(payload):
+    for ident, d in [*payload["details"].items(), *payload["case_study_details"].items()]:
+        if not d["completed"]:  # a design that fails a step is short of what the cycle asks
+            continue
+        terms = sum(d["energy_kwh_per_100km"].values())
+        # the cycle ends at rest and level: kinetic and potential energy net to zero
+        assert terms == pytest.approx(d["cells_kwh_per_100km"], rel=1e-6), ident
+
+
+def test_a_detail_trace_is_the_engines(payload, explorer_run, leaf):
+    """The stored trace of one design against `evaluation.simulate` of the same design."""
+    from evpowertrain.evaluation import simulate
+    from evpowertrain.model.design import default_design
+
+    fronts = pd.read_csv(explorer_run / "fronts.csv")
+    ident = payload["optimum_ids"]["table6"][0]
+    case, topo, k = ident.split("/")
+    row = fronts[(fronts["case"] == case) & (fronts["topology"] == topo)].iloc[int(k)]
+    payload_kg = {c["name"]: c["payload_kg"] for c in payload["cases"]}[case]
+    vehicle = leaf.with_changes(body={"payload_kg": payload_kg})
+    kw = {"front_kw": row["front_kw"], "cells_series": int(row["cells_series"])}
+    kw["cells_parallel"] = row["cells_parallel"]
+    if topo == "SM-SA":
+        kw["front_ratio"] = row["front_ratio"]
+    result = simulate(vehicle, default_design(vehicle, topo, **kw), "cadc")
+    d = payload["details"][ident]
+    torque = floats(d["axles"][0]["torque_nm"])
+    expected = result.trace["front_machine_torque_nm"]
+    np.testing.assert_allclose(torque, expected, atol=1e-3, rtol=1e-5)
+    np.testing.assert_allclose(floats(d["soc_pct"]), 100 * result.trace["soc"], rtol=1e-6)
+    speed = floats(payload["cycle"]["speed_kmh"]) / 3.6 * d["axles"][0]["speed_per_mps"]
+    np.testing.assert_allclose(
+        speed * RPM_PER_RAD_S, result.trace["front_machine_speed_rpm"], rtol=1e-5, atol=1e-3
+    )
+    energy = result.energy_j["aero_j"] / 3.6e6 * 100 / payload["cycle"]["distance_km"]
+    assert d["energy_kwh_per_100km"]["aerodynamic drag"] == pytest.approx(energy, rel=1e-6)
+
+
+def test_the_map_grid_is_the_machines_efficiency(payload, leaf):
+    """A grid point of the page's normalised map, scaled to the LEAF's machine, against
+    MotorMap.efficiency at that torque and speed."""
+    grid = payload["maps"]["central"]
+    motor = leaf.central_map
+    i, j = 40, 130  # speed 40/128 of the top speed, torque 0.625 of the peak (motoring)
+    u, tau = grid["speed_fraction"][i], grid["torque_fraction"][j]
+    expected = motor.efficiency(tau * motor.peak_torque_nm, u * motor.max_speed_rad_s)
+    assert grid["efficiency_pct"][j][i] == pytest.approx(100 * float(expected), abs=0.006)
+
+
+def test_float32_arrays_go_through_base64_unchanged():
+    values = np.array([0.0, -1.5, 3.25, np.nan], dtype=np.float32)
+    back = floats(details.float32_b64(values))
+    np.testing.assert_array_equal(back[:3], values[:3])
+    assert np.isnan(back[3])
+
+
+def test_evpt_explore_writes_the_page_again(explorer_run, tmp_path, capsys):
+    copy = tmp_path / "copy"
+    shutil.copytree(explorer_run, copy, ignore=shutil.ignore_patterns("*.png", "*.svg", "*.html"))
+    assert run(["explore", str(copy), "--designs-per-front", "2"]) == 0
+    assert "explorer written" in capsys.readouterr().out
+    data = page_data(copy / EXPLORER_FILE)
+    assert data["designs_per_front"] == 2
+
+
+def test_evpt_explore_refuses_a_folder_without_results(tmp_path, capsys):
+    assert run(["explore", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "holds no results" in err and err.count("\n") == 1
+    assert run(["explore", str(tmp_path / "nowhere")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "damage",
+    ["no fronts", "truncated study", "no optimum table", "empty history", "bad feasible"],
+)
+def test_evpt_explore_refuses_half_written_results(explorer_run, tmp_path, capsys, damage):
+    broken = tmp_path / "broken"
+    shutil.copytree(explorer_run, broken, ignore=shutil.ignore_patterns("*.png", "*.svg", "*.html"))
+    if damage == "no fronts":
+        (broken / "fronts.csv").unlink()
+    elif damage == "truncated study":
+        (broken / "study.json").write_text((broken / "study.json").read_text()[:50])
+    elif damage == "no optimum table":
+        (broken / "table6.csv").unlink()
+    elif damage == "empty history":
+        (broken / "hypervolume.csv").write_text("")
+    else:
+        text = (broken / "fronts.csv").read_text().replace(",True,", ",maybe,", 1)
+        (broken / "fronts.csv").write_text(text)
+    assert run(["explore", str(broken)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert not (broken / EXPLORER_FILE).exists()
+
+
+@pytest.mark.parametrize("count", [-1, 201])
+def test_designs_per_front_out_of_range_is_refused(explorer_run, count):
+    with pytest.raises(EvptError, match="designs per front"):
+        write_explorer(explorer_run, count)

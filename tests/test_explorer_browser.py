@@ -1,0 +1,133 @@
+"""The explorer page in headless Chromium, written from the small study of `explorer_run`: it
+draws with no console error, shows every front design, moves the constrained optimum with the
+0-100 km/h control to the row of table6.csv, and shows a clicked design's id and trace. A
+screenshot is written ($EVPT_SCREENSHOT_DIR to keep it)."""
+
+import pandas as pd
+import pytest
+from browser import (
+    browser_fixture,  # noqa: F401 (the fixture `browser`)
+    open_file,
+    page_fixture,  # noqa: F401 (the fixture `page`)
+    screenshot,
+)
+
+from evpowertrain.explorer import EXPLORER_FILE
+
+VIEWS = ("view-energy-accel", "view-cost-energy", "view-cost-accel", "view-3d")
+
+#: The design with a stored trace that stands farthest (in pixels) from every other point of
+#: the energy-against-0-100 view, and its position in the viewport: a click there is on it.
+LONE_POINT = """() => {
+  const gd = document.getElementById("view-energy-accel");
+  const xa = gd._fullLayout.xaxis, ya = gd._fullLayout.yaxis;
+  const r = gd.getBoundingClientRect();
+  const c = window.evpt.state.case, fronts = window.evpt.data.fronts[c];
+  const pts = [];
+  for (const [t, f] of Object.entries(fronts)) {
+    f.ids.forEach((id, k) =>
+      pts.push([id, xa.l2p(f.metrics.accel[k]), ya.l2p(f.metrics.energy[k])]));
+  }
+  let best = null, far = -1;
+  for (const [id, x, y] of pts) {
+    if (!window.evpt.data.details[id]) continue;
+    let near = Infinity;
+    for (const [o, ox, oy] of pts) if (o !== id) near = Math.min(near, Math.hypot(ox - x, oy - y));
+    if (near > far) { far = near; best = [id, r.left + xa._offset + x, r.top + ya._offset + y]; }
+  }
+  return best;
+}"""
+
+
+@pytest.fixture
+def explorer(page, explorer_run):
+    open_file(page, explorer_run / EXPLORER_FILE)
+    return page
+
+
+def _set_limit(page, metric, value):
+    page.fill(f"#limit-{metric}", str(value))
+    page.dispatch_event(f"#limit-{metric}", "change")
+
+
+def _optimum_ids(page):
+    rows = page.query_selector_all("#optima-table tbody tr")
+    return {r.get_attribute("data-topology"): r.get_attribute("data-design-id") for r in rows}
+
+
+def test_the_page_draws_every_front_design_without_errors(explorer, explorer_run, tmp_path):
+    fronts = pd.read_csv(explorer_run / "fronts.csv")
+    for case in ("unladen", "full_payload"):
+        explorer.select_option("#case", case)
+        explorer.wait_for_function(f"window.evpt.state.case === '{case}'")
+        counts = explorer.evaluate("window.evpt.pointCounts()")
+        rows = fronts[fronts["case"] == case].groupby("topology").size().to_dict()
+        assert set(counts) == set(VIEWS)
+        for view in VIEWS:
+            assert counts[view] == rows, (case, view)
+    assert explorer.console_errors == []
+    assert screenshot(explorer, "explorer-small", tmp_path).stat().st_size > 10_000
+
+
+def test_the_accel_control_moves_the_optimum_to_table6(explorer, explorer_run):
+    fronts = pd.read_csv(explorer_run / "fronts.csv")
+    table6 = pd.read_csv(explorer_run / "table6.csv")
+    _set_limit(explorer, "accel", 9.9)
+    shown = _optimum_ids(explorer)
+    expected = table6[(table6["case"] == "unladen") & (table6["design"] == "optimum")]
+    assert set(shown) == set(expected["topology"])
+    for _, row in expected.iterrows():
+        ident = shown[row["topology"]]
+        if not row["found"]:
+            assert ident == "", row["topology"]
+            continue
+        case, topo, k = ident.split("/")
+        design = fronts[(fronts["case"] == case) & (fronts["topology"] == topo)].iloc[int(k)]
+        for column in ("energy_kwh_per_100km", "accel_0_100_s", "cost_usd", "battery_kwh"):
+            assert design[column] == pytest.approx(row[column], rel=1e-5), (topo, column)
+        assert design["accel_0_100_s"] <= 9.9
+    # greyed: the designs slower than 9.9 s are drawn grey in every view
+    grey = explorer.evaluate(
+        """() => { const gd = document.getElementById('view-cost-accel');
+        const i = gd.data.findIndex(d => d.meta && d.meta.role === 'front');
+        const f = window.evpt.data.fronts.unladen[gd.data[i].meta.topology];
+        return gd.data[i].marker.color.filter((c, k) => (c === window.evpt.data.figures.grey)
+          !== (!f.feasible[k] || f.metrics.accel[k] > 9.9)).length; }"""
+    )
+    assert grey == 0
+    assert explorer.console_errors == []
+
+
+def test_clicking_a_point_shows_its_id_and_trace(explorer, explorer_run):
+    ident, x, y = explorer.evaluate(LONE_POINT)
+    explorer.mouse.move(x, y)
+    explorer.mouse.click(x, y)
+    explorer.wait_for_function(
+        "(id) => document.getElementById('detail-trace').dataset.design === id", arg=ident
+    )
+    assert explorer.text_content("#detail-id") == ident
+    steps = explorer.evaluate("window.evpt.data.cycle.steps")
+    drawn = explorer.evaluate(
+        "() => document.getElementById('detail-trace').data.map(d => d.y.length)"
+    )
+    assert drawn[0] == steps and drawn[1] == steps  # road speed, front machine torque
+    table = explorer.text_content("#detail-table")
+    assert "CADC energy" in table and "kWh/100 km" in table
+    assert explorer.evaluate("document.getElementById('detail-map').data.length") >= 3
+    assert explorer.evaluate("document.getElementById('detail-energy').data.length") == 2
+    assert explorer.console_errors == []
+
+
+def test_a_selection_in_one_view_highlights_the_same_designs_in_the_others(explorer):
+    selected = explorer.evaluate(
+        """() => { const gd = document.getElementById('view-energy-accel');
+        const i = gd.data.findIndex(d => d.meta && d.meta.role === 'front');
+        const pts = [0, 1, 2].map(k => ({curveNumber: i, pointIndex: k, data: gd.data[i]}));
+        gd.emit('plotly_selected', {points: pts});
+        const other = document.getElementById('view-cost-energy');
+        const j = other.data.findIndex(d => d.meta && d.meta.role === 'front'
+          && d.meta.topology === gd.data[i].meta.topology);
+        return Array.from(other.data[j].selectedpoints); }"""
+    )
+    assert selected == [0, 1, 2]
+    assert explorer.console_errors == []
