@@ -98,10 +98,11 @@ def _simulate_hint(study) -> str:
     return ""
 
 
-def render(payload: dict[str, Any]) -> str:
-    """The page's HTML, with plotly.js, the data and the script inside it."""
+def render(payload: dict[str, Any], page: str = "explorer") -> str:
+    """The HTML of `page` (assets/<page>.html with assets/<page>.js, and explorer.css), with
+    plotly.js, `payload` (as the JSON of `<script id="evpt-data">`) and the script inside it."""
     assets = resources.files("evpowertrain.explorer") / "assets"
-    template = (assets / "explorer.html").read_text(encoding="utf-8")
+    template = (assets / f"{page}.html").read_text(encoding="utf-8")
     text = plotly.io.json.to_json_plotly(payload)
     json.loads(text)  # a NaN or a type plotly's encoder cannot write fails here, not in the page
     parts = {
@@ -109,7 +110,7 @@ def render(payload: dict[str, Any]) -> str:
         "{{STYLE}}": (assets / "explorer.css").read_text(encoding="utf-8"),
         "{{PLOTLYJS}}": get_plotlyjs(),
         "{{DATA}}": text.replace("</", "<\\/"),
-        "{{SCRIPT}}": (assets / "explorer.js").read_text(encoding="utf-8"),
+        "{{SCRIPT}}": (assets / f"{page}.js").read_text(encoding="utf-8"),
     }
     out = template
     for key, value in parts.items():
