@@ -147,8 +147,11 @@ def test_float32_arrays_go_through_base64_unchanged():
 def test_evpt_explore_writes_the_page_again(explorer_run, tmp_path, capsys):
     copy = tmp_path / "copy"
     shutil.copytree(explorer_run, copy, ignore=shutil.ignore_patterns("*.png", "*.svg", "*.html"))
-    assert run(["explore", str(copy), "--designs-per-front", "2"]) == 0
+    assert run(["explore", str(copy)]) == 0
     assert "explorer written" in capsys.readouterr().out
+    # the same results give the same bytes (no date, no path in the page)
+    assert (copy / EXPLORER_FILE).read_bytes() == (explorer_run / EXPLORER_FILE).read_bytes()
+    assert run(["explore", str(copy), "--designs-per-front", "2"]) == 0
     data = page_data(copy / EXPLORER_FILE)
     assert data["designs_per_front"] == 2
 
@@ -189,3 +192,18 @@ def test_evpt_explore_refuses_half_written_results(explorer_run, tmp_path, capsy
 def test_designs_per_front_out_of_range_is_refused(explorer_run, count):
     with pytest.raises(EvptError, match="designs per front"):
         write_explorer(explorer_run, count)
+
+
+def test_evpt_explore_shows_a_folder_of_evpt_sweep_alone(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    assert run(["sweep", "paper", "--topology", "IWM-SA", "--points", "12", "--out", str(out)]) == 0
+    assert run(["explore", str(out), "--designs-per-front", "3"]) == 0
+    data = page_data(out / EXPLORER_FILE)
+    swept = pd.read_csv(out / "sweep_front.csv")
+    assert data["source"] == "sweep" and list(data["fronts"]["unladen"]) == ["IWM-SA"]
+    assert len(data["fronts"]["unladen"]["IWM-SA"]["ids"]) == len(swept)
+    assert data["history"] == {} and data["guidelines"] == []
+    (out / "sweep_study.json").unlink()
+    capsys.readouterr()
+    assert run(["explore", str(out)]) == 2
+    assert "sweep_study.json missing" in capsys.readouterr().err

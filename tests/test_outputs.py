@@ -144,7 +144,11 @@ def test_a_full_disk_during_sweep_is_one_line_naming_the_file(finished, tmp_path
     assert proc.returncode == 2
     assert err == f"error: cannot write {out}/sweep_front.csv: File too large\n"
     assert (out / "sweep_front.csv").read_bytes() == before
-    assert sorted(p.name for p in out.iterdir()) == [files.LOCK_FILE, "sweep_front.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        files.LOCK_FILE,
+        "sweep_front.csv",
+        "sweep_study.json",
+    ]
 
 
 def test_a_second_run_into_a_folder_in_use_is_refused(finished, tmp_path, capsys):

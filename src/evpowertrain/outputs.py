@@ -13,9 +13,13 @@ HISTORY_FILE = "hypervolume.csv"
 GUIDELINES_FILE = "guidelines.csv"
 SWEEP_PARETO_FILE = "sweep_front.csv"
 SWEEP_CHECK_FILE = "sweep_check.csv"
+#: The study an `evpt sweep` ran under, beside its sweep_front.csv (for `evpt explore`).
+SWEEP_STUDY_FILE = "sweep_study.json"
 CONCLUSIONS_FILE = "conclusions.csv"
 NO_FEASIBLE_FILE = "no_feasible.json"
 REPORT_FILE = "report.md"
+#: The interactive page of the results (`evpt explore`).
+EXPLORER_FILE = "explorer.html"
 COMPARISON_FILE = "comparison.csv"
 COMPARISON_GUIDELINES_FILE = "comparison_guidelines.csv"
 CHECKPOINT_FOLDER = "checkpoints"
@@ -27,9 +31,11 @@ OUTPUT_FILES = (
     GUIDELINES_FILE,
     SWEEP_PARETO_FILE,
     SWEEP_CHECK_FILE,
+    SWEEP_STUDY_FILE,
     CONCLUSIONS_FILE,
     NO_FEASIBLE_FILE,
     REPORT_FILE,
+    EXPLORER_FILE,
     COMPARISON_FILE,
     COMPARISON_GUIDELINES_FILE,
     CHECKPOINT_FOLDER,

@@ -171,6 +171,12 @@ def _csv(path: Path, **read_csv) -> pd.DataFrame:
 _BOOLEANS = {"true": True, "True": True, "1": True, "false": False, "False": False, "0": False}
 
 
+def read_designs(path: str | Path) -> pd.DataFrame:
+    """A table of designs (fronts.csv, sweep_front.csv) read strictly: text columns "" where
+    empty, `feasible` booleans, every other column numeric; a one-line error otherwise."""
+    return _designs(Path(path))
+
+
 def _designs(path: Path) -> pd.DataFrame:
     """A table of designs (fronts.csv, sweep_front.csv), its text columns "" where empty, its
     `feasible` column read strictly as booleans and every other column numeric."""

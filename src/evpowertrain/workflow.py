@@ -29,6 +29,7 @@ from evpowertrain.optimisation.run import (
 )
 from evpowertrain.optimisation.study import Case, Study
 from evpowertrain.optimisation.sweep import SweepResult, compare, grid_axes, grid_size
+from evpowertrain.outputs import SWEEP_STUDY_FILE
 from evpowertrain.reporting.comparison import BaseRun, comparable
 from evpowertrain.reporting.report import write_report
 from evpowertrain.results import read_run
@@ -387,6 +388,7 @@ def _sweep_locked(plan: SweepPlan, on_batch: Callable[[int, int], None] | None) 
     front, result = swept.pareto, swept.result
     rows = pd.concat([kept, front], ignore_index=True) if kept is not None and len(kept) else front
     atomic.write_csv(path, rows, float_format="%.10g")
+    atomic.write_text(plan.out / SWEEP_STUDY_FILE, study.model_dump_json(indent=2))
     no_feasible = None
     if swept.no_feasible:
         no_feasible = swept.no_feasible.replace(

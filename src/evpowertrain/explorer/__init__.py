@@ -14,9 +14,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from evpowertrain.errors import EvptError, invalid
-from evpowertrain.explorer.data import is_study_folder
+from evpowertrain.explorer.data import is_study_folder, is_sweep_folder
 from evpowertrain.explorer.details import DEFAULT_DESIGNS_PER_FRONT
-from evpowertrain.explorer.page import EXPLORER_FILE, write_study_explorer
+from evpowertrain.explorer.page import write_study_explorer
+from evpowertrain.outputs import EXPLORER_FILE
 
 __all__ = ["DEFAULT_DESIGNS_PER_FRONT", "EXPLORER_FILE", "write_explorer"]
 
@@ -28,7 +29,9 @@ def write_explorer(out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER
     """Write `out/explorer.html` from the results saved in `out`; returns its path.
 
     `out` is the folder of `evpt optimise` or `evpt study paper` (study.json, fronts.csv,
-    hypervolume.csv and the report's tables; sweep_front.csv from `evpt sweep` is shown too).
+    hypervolume.csv and the report's tables; a sweep_front.csv beside them is shown too), or
+    of `evpt sweep` alone (sweep_front.csv, sweep_study.json: its fronts stand for the
+    optimiser's).
     Anything else, or half-written results, is an `EvptError` saying what is missing."""
     if (
         isinstance(designs_per_front, bool)
@@ -41,10 +44,10 @@ def write_explorer(out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER
     folder = Path(out)
     if not folder.is_dir():
         raise EvptError(f"results folder = '{folder}' is not allowed: it does not exist")
-    if is_study_folder(folder):
+    if is_study_folder(folder) or is_sweep_folder(folder):
         return write_study_explorer(folder, designs_per_front)
     raise EvptError(
         f"results folder = '{folder}' is not allowed: it holds no results to explore "
         "(a folder written by evpt optimise or evpt study paper: study.json, fronts.csv, "
-        "hypervolume.csv)"
+        "hypervolume.csv; or by evpt sweep: sweep_front.csv, sweep_study.json)"
     )

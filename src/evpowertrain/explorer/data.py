@@ -18,12 +18,13 @@ import numpy as np
 import pandas as pd
 from matplotlib.colors import to_hex
 
-from evpowertrain.errors import EvptError
+from evpowertrain.errors import EvptError, invalid, kind_of, read_json
 from evpowertrain.optimisation.objectives import METRICS
-from evpowertrain.optimisation.study import Study
+from evpowertrain.optimisation.study import Study, study_from_dict
+from evpowertrain.outputs import SWEEP_PARETO_FILE, SWEEP_STUDY_FILE
 from evpowertrain.reporting.front_figures import topology_style
 from evpowertrain.reporting.optima import case_study_table, optimum_table
-from evpowertrain.results import REQUIRED_FILES, SavedResults, read_results
+from evpowertrain.results import REQUIRED_FILES, SavedResults, read_designs, read_results
 
 #: The metrics the explorer plots and constrains, in the order of its controls.
 EXPLORER_METRICS = ("energy", "accel", "cost", "range")
@@ -63,6 +64,8 @@ class StudyResults:
 
     results: SavedResults
     fronts: list[Front]
+    #: whose fronts: "optimiser" (fronts.csv) or "sweep" (sweep_front.csv of `evpt sweep` alone)
+    source: str = "optimiser"
 
     @property
     def study(self) -> Study:
@@ -86,6 +89,42 @@ def read_study_results(out: Path) -> StudyResults:
             rows = pareto[(pareto["case"] == case.name) & (pareto["topology"] == topo)]
             fronts.append(Front(case.name, topo, rows.reset_index(drop=True)))
     return StudyResults(results, fronts)
+
+
+def read_sweep_results(out: Path) -> StudyResults:
+    """The folder `out` of `evpt sweep` alone (sweep_front.csv and sweep_study.json, no
+    optimisation run): the sweeps' fronts stand for the fronts, with no hypervolume history
+    and no guidelines."""
+    missing = [n for n in (SWEEP_PARETO_FILE, SWEEP_STUDY_FILE) if not (out / n).is_file()]
+    if missing:
+        raise EvptError(
+            f"results folder {out}: {', '.join(missing)} missing; run `evpt sweep` into it again"
+        )
+    raw = read_json(out / SWEEP_STUDY_FILE, "file")
+    if not isinstance(raw, dict):
+        raise invalid(f"{out}/{SWEEP_STUDY_FILE}", kind_of(raw), "a JSON object (the study)")
+    study = study_from_dict(raw, SWEEP_STUDY_FILE)
+    rows = read_designs(out / SWEEP_PARETO_FILE)
+    swept = [t for t in study.topologies if t in set(rows.get("topology", []))]
+    if rows.empty or not swept:
+        raise EvptError(f"results folder {out}: {SWEEP_PARETO_FILE} holds no designs")
+    study = study.model_copy(update={"topologies": swept})
+    history = pd.DataFrame(columns=["case", "topology", "generation", "hypervolume"])
+    results = SavedResults(out, study, rows, history, {}, pd.DataFrame())
+    fronts = []
+    for case in study.cases:
+        for topo in swept:
+            mine = rows[(rows["case"] == case.name) & (rows["topology"] == topo)]
+            if len(mine):
+                fronts.append(Front(case.name, topo, mine.reset_index(drop=True)))
+    return StudyResults(results, fronts, source="sweep")
+
+
+def is_sweep_folder(out: Path) -> bool:
+    """Does `out` hold (at least part of) an `evpt sweep`'s results and no optimisation run?"""
+    return not is_study_folder(out) and any(
+        (out / n).exists() for n in (SWEEP_PARETO_FILE, SWEEP_STUDY_FILE)
+    )
 
 
 def is_study_folder(out: Path) -> bool:
@@ -116,6 +155,12 @@ def _numbers(values: pd.Series | np.ndarray) -> list[float | None]:
     return [float(v) if math.isfinite(float(v)) else None for v in np.asarray(values, float)]
 
 
+def _number(value: object) -> float | None:
+    """A float for JSON, None where not finite."""
+    v = float(value)  # type: ignore[arg-type]
+    return v if math.isfinite(v) else None
+
+
 def front_columns(front: Front, metrics: dict[str, dict]) -> dict:
     """One front as arrays for the page: ids, metrics by short name, variables by column."""
     rows = front.rows
@@ -142,9 +187,9 @@ def case_study_points(study: Study, metrics: dict[str, dict]) -> dict[str, dict]
             "topology": str(row["topology"]),
             "feasible": bool(row["feasible"]),
             "reason": str(row.get("infeasible_reason", "") or ""),
-            "metrics": {n: _numbers([row[m["column"]]])[0] for n, m in metrics.items()},
+            "metrics": {n: _number(row[m["column"]]) for n, m in metrics.items()},
             "variables": {
-                c: _numbers([row[c]])[0] for c, _, _ in VARIABLES if c in row and pd.notna(row[c])
+                c: _number(row[c]) for c, _, _ in VARIABLES if c in row and pd.notna(row[c])
             },
         }
     return out
@@ -254,9 +299,15 @@ def _parse_values(text: str) -> dict[str, float]:
     return out
 
 
-def sweep_points(results: SavedResults, metrics: dict[str, dict]) -> dict[str, dict[str, dict]]:
-    """The reference sweeps' fronts per case and topology (metrics only)."""
-    table = results.sweep_pareto
+def sweep_points(data: StudyResults, metrics: dict[str, dict]) -> dict[str, dict[str, dict]]:
+    """The reference sweeps' fronts per case and topology (metrics only): the study's, or those
+    `evpt sweep` wrote beside the run; none where the sweeps are the fronts themselves."""
+    if data.source == "sweep":
+        return {}
+    table = data.results.sweep_pareto
+    path = data.results.out / SWEEP_PARETO_FILE
+    if table is None and path.is_file():
+        table = read_designs(path)
     out: dict[str, dict[str, dict]] = {}
     if table is None or table.empty:
         return out

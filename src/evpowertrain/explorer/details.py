@@ -83,8 +83,14 @@ def map_grids(vehicle: Vehicle) -> dict[str, dict]:
         tau = np.linspace(-1.0, 1.0, N_TORQUE)
         mech = u[:, None] * tau[None, :]
         eta = efficiency_from_loss(mech, motor_map.loss)
-        eta = np.where(np.abs(mech) > 0, eta, np.nan)
         env_u = np.linspace(0.0, 1.0, motor_map.envelope_motoring.size)
+        top = np.interp(u, env_u, motor_map.envelope_motoring)[:, None]
+        bottom = np.interp(u, env_u, motor_map.envelope_generating)[:, None]
+        # no efficiency where there is no power, nor beyond the torque envelope (one grid step
+        # of slack, so that the contour reaches the envelope line)
+        slack = 2.0 / (N_TORQUE - 1)
+        inside = (tau[None, :] <= top + slack) & (tau[None, :] >= bottom - slack)
+        eta = np.where((np.abs(mech) > 0) & inside, eta, np.nan)
         out[name] = {
             "speed_fraction": [float(v) for v in u],
             "torque_fraction": [float(v) for v in tau],

@@ -46,7 +46,7 @@ def _custom(front: dict, metrics: dict[str, dict], variables: dict[str, tuple[st
     fields = []
     for column, values in front["variables"].items():
         label, unit = variables[column]
-        fmt = ".0f" if column.startswith("cells_series") else ".3g"
+        fmt = ".0f" if column in ("cells_series", "mass_kg") else ".4g"
         fields.append((label, str(len(columns)), fmt, "" if unit == "-" else unit))
         columns.append(values)
     for name, m in metrics.items():
@@ -218,8 +218,15 @@ def trace_template() -> dict[str, Any]:
         font=_FONT,
         height=620,
         margin={"l": 70, "r": 10, "t": 30, "b": 45},
-        legend={"orientation": "h", "y": 1.06, "font": {"size": 10}},
-        title={"text": "Over the cycle", "font": _FONT},
+        legend={
+            "orientation": "h",
+            "x": 1,
+            "xanchor": "right",
+            "y": 1.02,
+            "yanchor": "bottom",
+            "font": {"size": 10},
+        },
+        title={"text": "Over the cycle", "font": _FONT, "x": 0.01, "y": 0.995},
     )
     return fig.to_plotly_json()
 
@@ -312,14 +319,18 @@ def guideline_figure(data: dict) -> dict[str, Any]:
                 go.Bar(
                     y=[r["objectives"] for r in mine],
                     x=[r["relative_pct"].get(topo) for r in mine],
-                    customdata=[[r["scores"].get(topo), r["measure"], r["best"]] for r in mine],
+                    customdata=[
+                        [r["scores"].get(topo), r["measure"], r["best"], r["paper_best"] or "-"]
+                        for r in mine
+                    ],
                     orientation="h",
                     name=topo,
                     legendgroup=topo,
                     showlegend=col == 1,
                     marker={"color": style["colour"]},
                     hovertemplate=f"<b>{topo}</b>: %{{x:.1f}} % of the best<br>"
-                    "%{customdata[1]}: %{customdata[0]}<br>best: %{customdata[2]}"
+                    "%{customdata[1]}: %{customdata[0]}<br>best: %{customdata[2]} "
+                    "(the paper's: %{customdata[3]})"
                     "<extra></extra>",
                 ),
                 row=1,

@@ -20,8 +20,7 @@ from evpowertrain._version import __version__
 from evpowertrain.explorer import data as saved
 from evpowertrain.explorer import details, figures
 from evpowertrain.explorer.data import StudyResults
-
-EXPLORER_FILE = "explorer.html"
+from evpowertrain.outputs import EXPLORER_FILE
 
 
 def study_payload(data: StudyResults, designs_per_front: int) -> dict[str, Any]:
@@ -33,9 +32,9 @@ def study_payload(data: StudyResults, designs_per_front: int) -> dict[str, Any]:
     rows = details.chosen_designs(data, designs_per_front, optima)
     payload: dict[str, Any] = {
         "kind": "study",
-        "title": f"evpowertrain explorer: study '{study.name}'",
+        "title": f"evpowertrain explorer: study '{study.name}'"
+        + (" (dense sweeps of evpt sweep)" if data.source == "sweep" else ""),
         "description": study.description,
-        "folder": str(results.out),
         "version": __version__,
         "plotly_version": plotly.__version__,
         "designs_per_front": designs_per_front,
@@ -59,7 +58,8 @@ def study_payload(data: StudyResults, designs_per_front: int) -> dict[str, Any]:
         "no_feasible": results.no_feasible,
         "history": saved.history_lines(results),
         "guidelines": saved.guideline_rows(results),
-        "sweeps": saved.sweep_points(results, metrics),
+        "sweeps": saved.sweep_points(data, metrics),
+        "source": data.source,
         "cycle": details.cycle_arrays(cycle),
         "maps": details.map_grids(study.vehicle_for(study.cases[0])),
         "details": details.front_details(data, rows, cycle),
@@ -128,6 +128,8 @@ def write_study_explorer(
     """Write `out/explorer.html` from the results saved in `out` (atomically); returns its
     path. An `EvptError` if `out` holds no whole results."""
     folder = Path(out)
-    data = saved.read_study_results(folder)
+    data = saved.read_study_results(folder) if saved.is_study_folder(folder) else None
+    if data is None:
+        data = saved.read_sweep_results(folder)
     page = render(study_payload(data, designs_per_front))
     return atomic.write_text(folder / EXPLORER_FILE, page)

@@ -367,7 +367,7 @@
     $("title").textContent = DATA.title;
     $("description").textContent = DATA.description;
     $("provenance").textContent = `Written by evpowertrain ${DATA.version} (plotly ${DATA.plotly_version}) ` +
-      `from ${DATA.folder}; the detail view holds ${DATA.designs_per_front} designs per front and the constrained optima.`;
+      `from the results in this page's folder; the detail view holds ${DATA.designs_per_front} designs per front and the constrained optima.`;
     for (const c of DATA.cases) $("case").add(new Option(`${c.name} (${c.payload_kg} kg payload)`, c.name));
     for (const name of Object.keys(DATA.metrics)) {
       $("minimise").add(new Option(`${DATA.metrics[name].label}${DATA.metrics[name].maximise ? " (maximise)" : ""}`, name));
@@ -440,10 +440,17 @@
           gd.on("plotly_deselect", clearSelection);
         }
       }));
-    const rest = [
-      Plotly.newPlot($("hypervolume"), FIG.hypervolume.data, FIG.hypervolume.layout, CONFIG),
-      Plotly.newPlot($("guidelines"), FIG.guidelines.data, FIG.guidelines.layout, CONFIG),
-    ];
+    const rest = [];
+    if (Object.keys(DATA.history).length) {
+      rest.push(Plotly.newPlot($("hypervolume"), FIG.hypervolume.data, FIG.hypervolume.layout, CONFIG));
+    } else {
+      $("hypervolume").outerHTML = '<p class="small">No optimisation run in this folder: no convergence to show.</p>';
+    }
+    if (DATA.guidelines.length) {
+      rest.push(Plotly.newPlot($("guidelines"), FIG.guidelines.data, FIG.guidelines.layout, CONFIG));
+    } else {
+      $("guidelines").outerHTML = '<p class="small">No guidelines: they are made from an optimisation run\'s report.</p>';
+    }
     return Promise.all(first.concat(rest)).then(refresh).then(() => {
       window.evptReady = true;
     });
