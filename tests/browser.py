@@ -19,6 +19,8 @@ the fixtures so that a test's `page` argument does not shadow an import, which r
   added, `page.console_errors`: a list of str, one per console message of type "error"
   ("console.error: <text>") and per uncaught exception in the page ("pageerror: <message>"),
   in the order they came. Closed after the test.
+- `new_page(browser)`: the same page for a fixture of wider scope (one page load shared by a
+  module's tests); close it with `page.context.close()`.
 - `open_file(page, path)`: opens a local HTML file and waits for the page's
   `window.evptReady === true` (set when everything is drawn).
 - `screenshot(page, name, tmp_path)`: a full-page PNG, to $EVPT_SCREENSHOT_DIR if set (to keep
@@ -78,9 +80,9 @@ def browser_fixture():
             launched.close()
 
 
-@pytest.fixture(name="page")
-def page_fixture(browser):
-    """A fresh 1400x1000 page whose `console_errors` list collects the page's errors."""
+def new_page(browser):
+    """A fresh 1400x1000 page (in its own context) whose `console_errors` list collects the
+    page's errors; close it with `page.context.close()`."""
     context = browser.new_context(viewport=VIEWPORT)
     new = context.new_page()
     errors: list[str] = []
@@ -92,10 +94,17 @@ def page_fixture(browser):
 
     new.on("console", on_console)
     new.on("pageerror", lambda error: errors.append(f"pageerror: {error.message}"))
+    return new
+
+
+@pytest.fixture(name="page")
+def page_fixture(browser):
+    """A fresh 1400x1000 page whose `console_errors` list collects the page's errors."""
+    new = new_page(browser)
     try:
         yield new
     finally:
-        context.close()
+        new.context.close()
 
 
 def open_file(page, path: str | Path) -> None:

@@ -7,8 +7,8 @@ import pandas as pd
 import pytest
 from browser import (
     browser_fixture,  # noqa: F401 (the fixture `browser`)
+    new_page,
     open_file,
-    page_fixture,  # noqa: F401 (the fixture `page`)
     screenshot,
 )
 
@@ -39,15 +39,33 @@ LONE_POINT = """() => {
 }"""
 
 
-@pytest.fixture
-def explorer(page, explorer_run):
+@pytest.fixture(scope="module")
+def loaded(browser, explorer_run):
+    """The small study's page, loaded once for the module's tests."""
+    page = new_page(browser)
     open_file(page, explorer_run / EXPLORER_FILE)
-    return page
+    yield page
+    page.context.close()
+
+
+@pytest.fixture
+def explorer(loaded):
+    """The loaded page as a user first sees it: the first case, no limits, no selection, and
+    no console error so far."""
+    loaded.console_errors.clear()
+    loaded.click("#reset")
+    loaded.click("#clear-selection")
+    loaded.select_option("#case", "unladen")
+    loaded.wait_for_function("window.evpt.state.case === 'unladen' && window.evpt.settled()")
+    return loaded
 
 
 def _set_limit(page, metric, value):
-    page.fill(f"#limit-{metric}", str(value))
-    page.dispatch_event(f"#limit-{metric}", "change")
+    """Type `value` into the limit control of `metric`, as a user would, and wait for the
+    views to be redrawn."""
+    page.fill(f"#limit-{metric}", "")
+    page.type(f"#limit-{metric}", str(value))
+    page.wait_for_function("window.evpt.settled()")
 
 
 def _optimum_ids(page):
@@ -59,7 +77,7 @@ def test_the_page_draws_every_front_design_without_errors(explorer, explorer_run
     fronts = pd.read_csv(explorer_run / "fronts.csv")
     for case in ("unladen", "full_payload"):
         explorer.select_option("#case", case)
-        explorer.wait_for_function(f"window.evpt.state.case === '{case}'")
+        explorer.wait_for_function(f"window.evpt.state.case === '{case}' && window.evpt.settled()")
         counts = explorer.evaluate("window.evpt.pointCounts()")
         rows = fronts[fronts["case"] == case].groupby("topology").size().to_dict()
         assert set(counts) == set(VIEWS)

@@ -62,6 +62,9 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
     metrics, styles = data["metrics"], data["topologies"]
     variables = {v["column"]: (v["label"], v["unit"]) for v in data["variables"]}
     three_d = len(axes) == 3
+    # the fronts' thousands of points in WebGL (fast to restyle when a limit moves); the few
+    # marks on top (case study, optima) as SVG
+    many = go.Scatter3d if three_d else go.Scattergl
     scatter = go.Scatter3d if three_d else go.Scatter
     fig = go.Figure()
     for topo, style in styles.items():
@@ -71,7 +74,7 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
         custom, fields = _custom(front, metrics, variables)
         coords = {a: front["metrics"][name] for a, name in zip("xyz", axes, strict=False)}
         fig.add_trace(
-            scatter(
+            many(
                 **coords,
                 mode="markers",
                 name=f"{topo} ({len(front['ids'])})",
@@ -92,7 +95,7 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
         style = styles.get(topo, {"colour": GREY, "marker": "circle"})
         coords = {a: sweep[name] for a, name in zip("xyz", axes, strict=False)}
         fig.add_trace(
-            scatter(
+            many(
                 **coords,
                 mode="markers",
                 name=f"{topo} dense sweep",

@@ -84,38 +84,14 @@
     return out;
   }
 
+  // The colour of every front point (grey: fails a limit; faded in 3-D: outside a selection)
+  // and each topology's constrained optimum, then each view redrawn once with Plotly.react
+  // (the arrays that changed are new objects; the others are left as they are).
   function restyleFronts() {
     const fronts = frontsOf(state.case);
-    for (const gd of viewDivs()) {
-      const is3d = gd.id === "view-3d";
-      const idx = tracesWith(gd, "front");
-      const colours = [];
-      const selected = [];
-      for (const i of idx) {
-        const topo = gd.data[i].meta.topology;
-        const front = fronts[topo];
-        const colour = DATA.topologies[topo].colour;
-        const sel = state.selection ? state.selection[topo] || new Set() : null;
-        const c = [];
-        for (let k = 0; k < front.ids.length; k++) {
-          let col = passes(front, k) ? colour : FIG.grey;
-          if (is3d && sel && !sel.has(k)) col = rgba(col, 0.1);
-          c.push(col);
-        }
-        colours.push(c);
-        selected.push(sel ? Array.from(sel) : null);
-      }
-      const update = { "marker.color": colours };
-      if (!is3d) update.selectedpoints = selected;
-      Plotly.restyle(gd, update, idx);
-    }
-  }
-
-  function updateOptima() {
-    const fronts = frontsOf(state.case);
     const picks = [];
-    state.optima = {};
     const counts = {};
+    state.optima = {};
     for (const topo of Object.keys(DATA.topologies)) {
       const front = fronts[topo];
       if (!front) continue;
@@ -124,19 +100,42 @@
       counts[topo] = count;
       if (best >= 0) picks.push([topo, best]);
     }
-    for (const gd of viewDivs()) {
-      const i = tracesWith(gd, "optimum")[0];
-      const axes = gd.id === "view-3d" ? ["accel", "energy", "cost"] : axesOf(gd.id);
-      const upd = {
-        "marker.color": [picks.map(([t]) => DATA.topologies[t].colour)],
-        customdata: [picks.map(([t, k]) => [idOf(state.case, t, k)])],
-      };
+    const redraws = viewDivs().map((gd) => {
+      const is3d = gd.id === "view-3d";
+      for (const i of tracesWith(gd, "front")) {
+        const trace = gd.data[i];
+        const topo = trace.meta.topology;
+        const front = fronts[topo];
+        const colour = DATA.topologies[topo].colour;
+        const sel = state.selection ? state.selection[topo] || new Set() : null;
+        const c = new Array(front.ids.length);
+        for (let k = 0; k < front.ids.length; k++) {
+          let col = passes(front, k) ? colour : FIG.grey;
+          if (is3d && sel && !sel.has(k)) col = rgba(col, 0.1);
+          c[k] = col;
+        }
+        const old = trace.marker.color;
+        if (!Array.isArray(old) || old.length !== c.length || old.some((v, k) => v !== c[k])) {
+          trace.marker = Object.assign({}, trace.marker, { color: c });
+        }
+        if (!is3d) {
+          const want = sel ? Array.from(sel) : null;
+          if (JSON.stringify(trace.selectedpoints || null) !== JSON.stringify(want)) {
+            trace.selectedpoints = want;
+          }
+        }
+      }
+      const opt = gd.data[tracesWith(gd, "optimum")[0]];
+      const axes = is3d ? ["accel", "energy", "cost"] : axesOf(gd.id);
+      opt.marker = Object.assign({}, opt.marker, { color: picks.map(([t]) => DATA.topologies[t].colour) });
+      opt.customdata = picks.map(([t, k]) => [idOf(state.case, t, k)]);
       ["x", "y", "z"].slice(0, axes.length).forEach((a, j) => {
-        upd[a] = [picks.map(([t, k]) => fronts[t].metrics[axes[j]][k])];
+        opt[a] = picks.map(([t, k]) => fronts[t].metrics[axes[j]][k]);
       });
-      Plotly.restyle(gd, upd, [i]);
-    }
+      return Plotly.react(gd, gd.data, gd.layout, CONFIG);
+    });
     optimaTable(counts);
+    return Promise.all(redraws);
   }
 
   function axesOf(viewId) { // "view-energy-accel" -> [x, y] = ["accel", "energy"]
@@ -184,9 +183,17 @@
       (lim.length ? ` with ${lim.join(" and ")}` : " (no limits set)") + `, case ${state.case}.`;
   }
 
+  let busy = 0; // redraws asked for and not yet done (`settled()` is true at 0)
   function refresh() {
-    restyleFronts();
-    updateOptima();
+    busy++;
+    return restyleFronts().finally(() => { busy--; });
+  }
+
+  let pending = null;
+  function refreshSoon() { // a burst of keystrokes in a limit box redraws once
+    if (pending === null) busy++;
+    clearTimeout(pending);
+    pending = setTimeout(() => { pending = null; busy--; refresh(); }, 120);
   }
 
   // ---- selection linking --------------------------------------------------------------
@@ -382,7 +389,7 @@
     }
     for (const o of DATA.optima) $("preset").add(new Option(o.label, o.name));
     $("case").addEventListener("change", () => { state.case = $("case").value; drawCase(); });
-    $("minimise").addEventListener("change", () => { state.minimise = $("minimise").value; updateOptima(); });
+    $("minimise").addEventListener("change", () => { state.minimise = $("minimise").value; refresh(); });
     for (const [metric] of LIMITS) {
       $(`limit-${metric}`).addEventListener("input", readLimits);
       $(`limit-${metric}`).addEventListener("change", readLimits);
@@ -398,7 +405,7 @@
       const value = text === "" ? null : Number(text);
       state.limits[metric] = value === null || Number.isFinite(value) ? value : null;
     }
-    refresh();
+    refreshSoon();
   }
 
   function applyPreset(name) {
@@ -414,11 +421,13 @@
   }
 
   function drawCase() {
+    busy++;
     state.selection = null;
     $("selection-info").textContent = "";
     const views = FIG.views[state.case];
     return Promise.all(Object.entries(views).map(([id, fig]) =>
-      Plotly.react($(id), clone(fig.data), clone(fig.layout), CONFIG))).then(refresh);
+      Plotly.react($(id), clone(fig.data), clone(fig.layout), CONFIG))).then(refresh)
+      .finally(() => { busy--; });
   }
 
   function pointCounts() { // {topology: points drawn} per view of the current case
@@ -456,6 +465,6 @@
     });
   }
 
-  window.evpt = { state, pointCounts, showDetail, applyPreset, data: DATA };
+  window.evpt = { state, pointCounts, showDetail, applyPreset, data: DATA, settled: () => busy === 0 };
   start().catch((err) => { console.error("explorer failed to start: " + err); });
 })();
