@@ -131,13 +131,16 @@ def fixed_power_command(
     vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="vehicle TOML")] = None,
 ) -> None:
     """The paper's fixed 80 kW comparison of the four topologies (Tables 4 and 5)."""
+    from evpowertrain.explorer import write_explorer
     from evpowertrain.studies import fixed_power
 
     vehicle = load_vehicle(vehicle_file)
     with _stage_spinner() as on_stage:
         result = fixed_power.run(vehicle, out, on_stage)
+        on_stage("writing the explorer page")
+        page = write_explorer(out)
     console.print(Markdown(result.summary))
-    console.print(_literal("written: " + ", ".join(str(f) for f in result.files)))
+    console.print(_literal("written: " + ", ".join(str(f) for f in [*result.files, page])))
 
 
 @study_app.command("validation")
@@ -170,6 +173,7 @@ def validation_command(
 ) -> None:
     """Validate against EPA dynamometer tests: simulated and measured wall energy of every
     car, city and highway, after fitting three fleet-wide parameters (docs/validation.md)."""
+    from evpowertrain.explorer import write_explorer
     from evpowertrain.fleet.epa import read_test_car_list
     from evpowertrain.fleet.parameters import read_parameters
     from evpowertrain.fleet.test_car import BuildRules
@@ -190,6 +194,8 @@ def validation_command(
     fixed = (*read_parameters(parameters), str(parameters)) if parameters else None
     with _stage_spinner() as on_stage:
         result = validation.run(out, cars, fixed, rules, progress=on_stage)
+        on_stage("writing the explorer page")
+        page = write_explorer(out)
     table = Table("test", "configurations", "MAE %", "bias %", "worst %", "worst case")
     for row in result.summary.itertuples(index=False):
         table.add_row(
@@ -209,7 +215,7 @@ def validation_command(
             f"loss size exponent {p.loss_size_exponent:.3f}"
         )
     )
-    console.print(_literal("written: " + ", ".join(str(f) for f in result.files)))
+    console.print(_literal("written: " + ", ".join(str(f) for f in [*result.files, page])))
 
 
 @contextmanager

@@ -16,7 +16,9 @@ from pathlib import Path
 from evpowertrain.errors import EvptError, invalid
 from evpowertrain.explorer.data import is_study_folder, is_sweep_folder
 from evpowertrain.explorer.details import DEFAULT_DESIGNS_PER_FRONT
+from evpowertrain.explorer.fixed_power import is_fixed_power_folder, write_fixed_power_explorer
 from evpowertrain.explorer.page import write_study_explorer
+from evpowertrain.explorer.validation import is_validation_folder, write_validation_explorer
 from evpowertrain.outputs import EXPLORER_FILE
 
 __all__ = ["DEFAULT_DESIGNS_PER_FRONT", "EXPLORER_FILE", "write_explorer"]
@@ -29,9 +31,11 @@ def write_explorer(out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER
     """Write `out/explorer.html` from the results saved in `out`; returns its path.
 
     `out` is the folder of `evpt optimise` or `evpt study paper` (study.json, fronts.csv,
-    hypervolume.csv and the report's tables; a sweep_front.csv beside them is shown too), or
-    of `evpt sweep` alone (sweep_front.csv, sweep_study.json: its fronts stand for the
-    optimiser's).
+    hypervolume.csv and the report's tables; a sweep_front.csv beside them is shown too), of
+    `evpt sweep` alone (sweep_front.csv, sweep_study.json: its fronts stand for the
+    optimiser's), of `evpt study validation` (results.csv, summary.csv) or of `evpt study
+    fixed-power` (table5.csv, operating_points.csv, envelopes.csv); `designs_per_front` is for
+    the first two kinds only.
     Anything else, or half-written results, is an `EvptError` saying what is missing."""
     if (
         isinstance(designs_per_front, bool)
@@ -46,8 +50,14 @@ def write_explorer(out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER
         raise EvptError(f"results folder = '{folder}' is not allowed: it does not exist")
     if is_study_folder(folder) or is_sweep_folder(folder):
         return write_study_explorer(folder, designs_per_front)
+    if is_validation_folder(folder):
+        return write_validation_explorer(folder)
+    if is_fixed_power_folder(folder):
+        return write_fixed_power_explorer(folder)
     raise EvptError(
         f"results folder = '{folder}' is not allowed: it holds no results to explore "
         "(a folder written by evpt optimise or evpt study paper: study.json, fronts.csv, "
-        "hypervolume.csv; or by evpt sweep: sweep_front.csv, sweep_study.json)"
+        "hypervolume.csv; by evpt sweep: sweep_front.csv, sweep_study.json; by evpt study "
+        "validation: results.csv, summary.csv; or by evpt study fixed-power: table5.csv, "
+        "operating_points.csv, envelopes.csv)"
     )
