@@ -137,8 +137,7 @@ def fixed_power_payload(folder: str | Path) -> dict[str, Any]:
     ]
     payload: dict[str, Any] = {
         "kind": "fixed-power",
-        "title": f"evpowertrain explorer: fixed-power comparison, paper Table 5 ({folder.name})",
-        "folder": str(folder),
+        "title": "evpowertrain explorer: fixed-power comparison, paper Table 5",
         "version": __version__,
         "plotly_version": plotly.__version__,
         "topologies": styles,
@@ -250,11 +249,12 @@ def operating_points_figure(
     fig.update_layout(
         template="plotly_white",
         font=_FONT,
-        height=560,
+        height=620,
         xaxis={"title": {"text": "machine speed (rpm)"}},
         yaxis={"title": {"text": "machine torque (N m)"}},
         margin={"l": 70, "r": 10, "t": 30, "b": 50},
-        legend={"itemsizing": "constant"},
+        # below the plot, out of the way of the efficiency colour bar
+        legend={"itemsizing": "constant", "orientation": "h", "y": -0.15, "x": 0},
         hovermode="closest",
     )
     return fig.to_plotly_json()

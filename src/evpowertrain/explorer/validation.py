@@ -135,8 +135,7 @@ def validation_payload(folder: str | Path) -> dict[str, Any]:
     infeasible = results[~results["feasible"]]
     payload: dict[str, Any] = {
         "kind": "validation",
-        "title": f"evpowertrain explorer: validation against EPA's tests ({folder.name})",
-        "folder": str(folder),
+        "title": "evpowertrain explorer: validation against EPA's tests",
         "version": __version__,
         "plotly_version": plotly.__version__,
         "tests": [{"test": t, "cycle": CYCLES.get(t, "")} for t in tests],

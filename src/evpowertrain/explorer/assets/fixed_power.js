@@ -19,8 +19,9 @@
 
   function fixed(value, decimals, sign) {
     if (value === null || value === undefined || Number.isNaN(value)) return "-";
-    const text = Number(value).toFixed(decimals);
-    return sign && value > 0 ? "+" + text : text;
+    let text = Number(value).toFixed(decimals);
+    if (Number(text) === 0) text = Math.abs(0).toFixed(decimals); // no "-0.00"
+    return sign && Number(text) > 0 ? "+" + text : text;
   }
 
   function cell(row, text, tag) {
@@ -98,6 +99,7 @@
           td.rowSpan = span;
           td.style.verticalAlign = "top";
         } else if (c.column === "topology") cell(row, swatch(v));
+        else if (c.column === "cadc_failure") cell(row, fmt(v)).className = "reason";
         else number(row, c, v);
       }
     });
@@ -164,8 +166,7 @@
     $("title").textContent = DATA.title;
     $("description").textContent = "Each topology with 80 kW of machines in total, the case " +
       "study's gear ratio and battery, simulated over the CADC (energy) and the NEDC (range).";
-    $("provenance").textContent = `Folder ${DATA.folder}; evpowertrain ${DATA.version}, ` +
-      `plotly.js ${DATA.plotly_version}.`;
+    $("provenance").textContent = `evpowertrain ${DATA.version}, plotly.js ${DATA.plotly_version}.`;
     fillTable5();
     fillEnvelopes();
     for (const topo of Object.keys(DATA.point_counts)) $("points-topology").add(new Option(topo, topo));

@@ -19,8 +19,9 @@
 
   function fixed(value, decimals, sign) {
     if (value === null || value === undefined || Number.isNaN(value)) return "-";
-    const text = Number(value).toFixed(decimals);
-    return sign && value > 0 ? "+" + text : text;
+    let text = Number(value).toFixed(decimals);
+    if (Number(text) === 0) text = Math.abs(0).toFixed(decimals); // no "-0.00"
+    return sign && Number(text) > 0 ? "+" + text : text;
   }
 
   function cell(row, text, tag) {
@@ -167,8 +168,7 @@
     const tests = DATA.tests.map((t) => `${t.test} (${t.cycle.toUpperCase()})`).join(" and ");
     $("description").textContent = `${DATA.configurations} configurations of the EPA test car ` +
       `list, simulated over the ${tests} tests; energy from the wall in kWh/100 km.`;
-    $("provenance").textContent = `Folder ${DATA.folder}; evpowertrain ${DATA.version}, ` +
-      `plotly.js ${DATA.plotly_version}.`;
+    $("provenance").textContent = `evpowertrain ${DATA.version}, plotly.js ${DATA.plotly_version}.`;
     fillSummary();
     fillParameters();
     fillList("infeasible", DATA.infeasible, ["configuration", "make", "model", "test", "reason"],
