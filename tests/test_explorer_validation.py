@@ -80,6 +80,7 @@ def test_the_study_writes_a_self_contained_page(validation_run):
     assert str(out / EXPLORER_FILE) in printed.replace("\n", "")  # listed with the files
     assert "<script src=" not in page and "<link " not in page  # nothing loaded from outside
     assert "Plotly.newPlot" in page and "window.evptReady = true" in page
+    assert str(out) not in page  # the same results give the same page wherever they lie
     assert page_data(out / EXPLORER_FILE)["kind"] == "validation"
 
 

@@ -19,8 +19,9 @@ from plotly.subplots import make_subplots
 from evpowertrain import files as atomic
 from evpowertrain._version import __version__
 from evpowertrain.errors import EvptError
-from evpowertrain.explorer.page import EXPLORER_FILE, render
+from evpowertrain.explorer.page import render
 from evpowertrain.explorer.tables import kind_present, read_table, records, topology_colours
+from evpowertrain.outputs import EXPLORER_FILE
 from evpowertrain.studies.fixed_power import PAPER_TABLE5, TOLERANCE
 
 #: The files that make a folder a fixed-power study's (some of them only: half-written).

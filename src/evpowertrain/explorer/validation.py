@@ -19,7 +19,7 @@ from plotly.subplots import make_subplots
 from evpowertrain import files as atomic
 from evpowertrain._version import __version__
 from evpowertrain.errors import EvptError, read_json
-from evpowertrain.explorer.page import EXPLORER_FILE, render
+from evpowertrain.explorer.page import render
 from evpowertrain.explorer.tables import (
     OKABE_ITO,
     kind_present,
@@ -29,6 +29,7 @@ from evpowertrain.explorer.tables import (
     value,
 )
 from evpowertrain.fleet.parameters import read_parameters
+from evpowertrain.outputs import EXPLORER_FILE
 from evpowertrain.studies.validation import CYCLES, RESULT_COLUMNS, by_make_table
 
 #: The files that make a folder a validation study's (a folder with one of them only is
