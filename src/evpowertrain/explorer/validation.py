@@ -283,10 +283,10 @@ def simulated_figure(
                 name="clicked configuration",
                 showlegend=False,
                 marker={
-                    "color": "rgba(0,0,0,0)",
+                    "color": "#000000",  # an open symbol is drawn in the marker's colour
                     "symbol": "circle-open",
                     "size": 18,
-                    "line": {"color": "#000000", "width": 2},
+                    "line": {"width": 2},
                 },
                 hoverinfo="skip",
                 meta={"role": "selected", "test": test},
