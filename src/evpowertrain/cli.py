@@ -465,7 +465,11 @@ def report_command(
 @app.command("explore")
 def explore_command(
     results: Annotated[
-        Path, typer.Argument(help="results folder of evpt optimise / study paper / sweep")
+        Path,
+        typer.Argument(
+            help="results folder of evpt optimise, study paper, sweep, study validation or "
+            "study fixed-power"
+        ),
     ],
     designs_per_front: Annotated[
         int,
@@ -475,8 +479,8 @@ def explore_command(
         ),
     ] = 10,
 ) -> None:
-    """Write RESULTS/explorer.html: an interactive page of the study's fronts, constraints,
-    optima and each design's cycle trace, which opens offline in any browser."""
+    """Write RESULTS/explorer.html: an interactive page of the results (a study's fronts,
+    limits, optima and each design's cycle trace), which opens offline in any browser."""
     from evpowertrain.explorer import write_explorer
 
     with _stage_spinner() as on_stage:

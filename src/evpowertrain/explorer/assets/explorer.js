@@ -66,7 +66,7 @@
     let best = -1;
     let count = 0;
     for (let k = 0; k < values.length; k++) {
-      if (!passes(front, k)) continue;
+      if (values[k] === null || !passes(front, k)) continue; // pandas' argmin skips NaN too
       count++;
       if (best < 0 || (maximise ? values[k] > values[best] : values[k] < values[best])) best = k;
     }
