@@ -17,6 +17,8 @@ from plotly.subplots import make_subplots
 #: The three 2-D projections (x, y) and their element ids; the 3-D view is "view-3d".
 VIEWS_2D = (("accel", "energy"), ("energy", "cost"), ("accel", "cost"))
 GREY = "#bdbdbd"
+#: The case study's mark (matplotlib's "gold", as in reporting/front_figures.py).
+CASE_STUDY_COLOUR = "#FFD700"
 #: Colours of the detail traces: front axle, rear axle (as in the static map figures).
 AXLE_COLOURS = {"front": "#D55E00", "rear": "#0072B2"}
 _FONT = {"family": "DejaVu Sans, Arial, sans-serif", "size": 12}
@@ -124,11 +126,11 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
                 **coords,
                 mode="markers",
                 name="case study" + ("" if cs["feasible"] else " (infeasible)"),
-                marker={
-                    "color": "#000000",
+                marker={  # as in the static figures: a gold star edged in black
+                    "color": CASE_STUDY_COLOUR,
                     "symbol": "cross" if three_d else "star",
-                    "size": 8 if three_d else 15,
-                    "line": {"color": "#ffffff", "width": 1},
+                    "size": 8 if three_d else 16,
+                    "line": {"color": "#000000", "width": 1},
                 },
                 hovertemplate=f"<b>case study</b> ({cs['topology']})<br>"
                 + "<br>".join(lines)
