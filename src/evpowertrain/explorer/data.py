@@ -10,19 +10,17 @@ rows of `fronts.csv`, in the file's order.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from matplotlib.colors import to_hex
 
 from evpowertrain.errors import EvptError, invalid, kind_of, read_json
+from evpowertrain.explorer.tables import numbers
 from evpowertrain.optimisation.objectives import METRICS
 from evpowertrain.optimisation.study import Study, study_from_dict
 from evpowertrain.outputs import SWEEP_PARETO_FILE, SWEEP_STUDY_FILE
-from evpowertrain.reporting.front_figures import topology_style
 from evpowertrain.reporting.optima import case_study_table, optimum_table
 from evpowertrain.results import REQUIRED_FILES, SavedResults, read_designs, read_results
 
@@ -150,11 +148,6 @@ def metric_info(study: Study) -> dict[str, dict]:
     return out
 
 
-def _numbers(values: pd.Series | np.ndarray) -> list[float | None]:
-    """Floats for JSON, None where not finite."""
-    return [float(v) if math.isfinite(float(v)) else None for v in np.asarray(values, float)]
-
-
 def _number(value: object) -> float | None:
     """A float for JSON, None where not finite."""
     v = float(value)  # type: ignore[arg-type]
@@ -168,9 +161,9 @@ def front_columns(front: Front, metrics: dict[str, dict]) -> dict:
         "ids": front.ids(),
         "feasible": [bool(v) for v in rows["feasible"]],
         "on_bound": [str(v) for v in rows.get("on_bound", pd.Series("", index=rows.index))],
-        "metrics": {name: _numbers(rows[m["column"]]) for name, m in metrics.items()},
+        "metrics": {name: numbers(rows[m["column"]]) for name, m in metrics.items()},
         "variables": {
-            column: _numbers(rows[column])
+            column: numbers(rows[column])
             for column, _, _ in VARIABLES
             if column in rows and rows[column].notna().any()
         },
@@ -254,7 +247,7 @@ def history_lines(results: SavedResults) -> dict[str, dict[str, dict]]:
     for (case, topo), runs in results.history.groupby(["case", "topology"], sort=False):
         out.setdefault(str(case), {})[str(topo)] = {
             "generation": [int(g) for g in runs["generation"]],
-            "hypervolume": _numbers(runs["hypervolume"]),
+            "hypervolume": numbers(runs["hypervolume"]),
         }
     return out
 
@@ -313,28 +306,6 @@ def sweep_points(data: StudyResults, metrics: dict[str, dict]) -> dict[str, dict
         return out
     for (case, topo), rows in table.groupby(["case", "topology"], sort=False):
         out.setdefault(str(case), {})[str(topo)] = {
-            name: _numbers(rows[m["column"]]) for name, m in metrics.items()
+            name: numbers(rows[m["column"]]) for name, m in metrics.items()
         }
     return out
-
-
-def topology_colours(topologies: Sequence[str]) -> dict[str, dict[str, str]]:
-    """Colour and marker of each topology, the same as the static figures'."""
-    out = {}
-    for topo in topologies:
-        marker, colour = topology_style(topo, topologies)
-        out[topo] = {"colour": to_hex(colour), "marker": _PLOTLY_SYMBOL.get(marker, "circle")}
-    return out
-
-
-#: matplotlib marker -> plotly symbol (2-D; scatter3d knows fewer and takes the nearest).
-_PLOTLY_SYMBOL = {
-    "o": "circle",
-    "s": "square",
-    "^": "triangle-up",
-    "D": "diamond",
-    "v": "triangle-down",
-    "P": "cross",
-    "X": "x",
-    "*": "star",
-}

@@ -7,6 +7,7 @@ works offline (plotly.js, the data, the figures and the page's script are all in
 from __future__ import annotations
 
 import json
+import re
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -18,7 +19,7 @@ from plotly.offline import get_plotlyjs
 from evpowertrain import files as atomic
 from evpowertrain._version import __version__
 from evpowertrain.explorer import data as saved
-from evpowertrain.explorer import details, figures
+from evpowertrain.explorer import details, figures, tables
 from evpowertrain.explorer.data import StudyResults
 from evpowertrain.outputs import EXPLORER_FILE
 
@@ -42,7 +43,7 @@ def study_payload(data: StudyResults, designs_per_front: int) -> dict[str, Any]:
         "variables": [
             {"column": c, "label": label, "unit": unit} for c, label, unit in saved.VARIABLES
         ],
-        "topologies": saved.topology_colours(study.topologies),
+        "topologies": tables.topology_colours(study.topologies),
         "cases": [{"name": c.name, "payload_kg": c.payload_kg} for c in study.cases],
         "fronts": {
             case.name: {
@@ -99,23 +100,25 @@ def _simulate_hint(study) -> str:
 
 
 def render(payload: dict[str, Any], page: str = "explorer") -> str:
-    """The HTML of `page` (assets/<page>.html with assets/<page>.js, and explorer.css), with
-    plotly.js, `payload` (as the JSON of `<script id="evpt-data">`) and the script inside it."""
+    """The HTML of `page`: assets/page.html around the body assets/<page>.html, with
+    explorer.css, plotly.js, `payload` (as the JSON of `<script id="evpt-data">`) and the
+    script (assets/common.js, then assets/<page>.js) inside it."""
     assets = resources.files("evpowertrain.explorer") / "assets"
-    template = (assets / f"{page}.html").read_text(encoding="utf-8")
     text = plotly.io.json.to_json_plotly(payload)
     json.loads(text)  # a NaN or a type plotly's encoder cannot write fails here, not in the page
+    scripts = ("common.js", f"{page}.js")
+    script = "\n".join((assets / name).read_text(encoding="utf-8") for name in scripts)
     parts = {
-        "{{TITLE}}": _escape_html(payload["title"]),
-        "{{STYLE}}": (assets / "explorer.css").read_text(encoding="utf-8"),
-        "{{PLOTLYJS}}": get_plotlyjs(),
-        "{{DATA}}": text.replace("</", "<\\/"),
-        "{{SCRIPT}}": (assets / f"{page}.js").read_text(encoding="utf-8"),
+        "TITLE": _escape_html(payload["title"]),
+        "STYLE": (assets / "explorer.css").read_text(encoding="utf-8"),
+        "PLOTLYJS": get_plotlyjs(),
+        "BODY": (assets / f"{page}.html").read_text(encoding="utf-8"),
+        "DATA": text.replace("</", "<\\/"),
+        "SCRIPT": script,
     }
-    out = template
-    for key, value in parts.items():
-        out = out.replace(key, value, 1)
-    return out
+    shell = (assets / "page.html").read_text(encoding="utf-8")
+    # one pass over the shell alone: a {{...}} inside plotly.js or the data is left as it is
+    return re.sub(r"\{\{([A-Z]+)\}\}", lambda m: parts[m.group(1)], shell)
 
 
 def _escape_html(text: str) -> str:

@@ -3,9 +3,8 @@
 // view of a clicked design from the traces simulated when the page was written.
 (function () {
   "use strict";
-  const DATA = JSON.parse(document.getElementById("evpt-data").textContent);
+  const { DATA, CONFIG, $, clone, decode, fmt, rgba } = EVPT;
   const FIG = DATA.figures;
-  const CONFIG = { responsive: true, displaylogo: false };
   const RPM_PER_RAD_S = 60 / (2 * Math.PI);
   const LIMITS = [ // metric, bound, control label
     ["accel", "max", "0-100 km/h at most"],
@@ -22,27 +21,8 @@
     shown: null,
   };
 
-  const $ = (id) => document.getElementById(id);
-  const clone = (x) => JSON.parse(JSON.stringify(x));
   const frontsOf = (c) => DATA.fronts[c] || {};
   const idOf = (c, topo, k) => `${c}/${topo}/${k}`;
-
-  function decode(b64) {
-    const bin = atob(b64);
-    const bytes = new Uint8Array(bin.length);
-    for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
-    return new Float32Array(bytes.buffer);
-  }
-
-  function fmt(value, digits) {
-    if (value === null || value === undefined || Number.isNaN(value)) return "-";
-    return Number(value).toPrecision(digits || 4).replace(/\.?0+$/, (m) => (m.includes(".") ? "" : m));
-  }
-
-  function rgba(hex, alpha) {
-    const n = parseInt(hex.slice(1), 16);
-    return `rgba(${(n >> 16) & 255},${(n >> 8) & 255},${n & 255},${alpha})`;
-  }
 
   // ---- limits and optima -------------------------------------------------------------
   function passes(front, k) {

@@ -3,33 +3,9 @@
 // points.
 (function () {
   "use strict";
-  const DATA = JSON.parse(document.getElementById("evpt-data").textContent);
+  const { DATA, CONFIG, $, clone, fmt, fixed, cell } = EVPT;
   const FIG = DATA.figures;
-  const CONFIG = { responsive: true, displaylogo: false };
-  const $ = (id) => document.getElementById(id);
-  const clone = (x) => JSON.parse(JSON.stringify(x));
   const state = { topology: "", colour: "topology" };
-
-  function fmt(value, digits) {
-    if (value === null || value === undefined || Number.isNaN(value)) return "-";
-    if (typeof value === "boolean") return value ? "yes" : "no";
-    if (typeof value !== "number") return String(value);
-    return Number(value).toPrecision(digits || 4).replace(/\.?0+$/, (m) => (m.includes(".") ? "" : m));
-  }
-
-  function fixed(value, decimals, sign) {
-    if (value === null || value === undefined || Number.isNaN(value)) return "-";
-    let text = Number(value).toFixed(decimals);
-    if (Number(text) === 0) text = Math.abs(0).toFixed(decimals); // no "-0.00"
-    return sign && Number(text) > 0 ? "+" + text : text;
-  }
-
-  function cell(row, text, tag) {
-    const td = document.createElement(tag || "td");
-    if (text instanceof Node) td.appendChild(text); else td.textContent = text;
-    row.appendChild(td);
-    return td;
-  }
 
   function swatch(topo) {
     const span = document.createElement("span");

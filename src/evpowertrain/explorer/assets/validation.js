@@ -2,34 +2,10 @@
 // page's data), fills in the tables, and shows a clicked configuration's rows of results.csv.
 (function () {
   "use strict";
-  const DATA = JSON.parse(document.getElementById("evpt-data").textContent);
+  const { DATA, CONFIG, $, clone, fmt, fixed, cell } = EVPT;
   const FIG = DATA.figures;
-  const CONFIG = { responsive: true, displaylogo: false };
-  const $ = (id) => document.getElementById(id);
-  const clone = (x) => JSON.parse(JSON.stringify(x));
   const COLUMN = {};
   DATA.columns.forEach((c, i) => { COLUMN[c.column] = i; });
-
-  function fmt(value, digits) {
-    if (value === null || value === undefined || Number.isNaN(value)) return "-";
-    if (typeof value === "boolean") return value ? "yes" : "no";
-    if (typeof value !== "number") return String(value);
-    return Number(value).toPrecision(digits || 4).replace(/\.?0+$/, (m) => (m.includes(".") ? "" : m));
-  }
-
-  function fixed(value, decimals, sign) {
-    if (value === null || value === undefined || Number.isNaN(value)) return "-";
-    let text = Number(value).toFixed(decimals);
-    if (Number(text) === 0) text = Math.abs(0).toFixed(decimals); // no "-0.00"
-    return sign && Number(text) > 0 ? "+" + text : text;
-  }
-
-  function cell(row, text, tag) {
-    const td = document.createElement(tag || "td");
-    if (text instanceof Node) td.appendChild(text); else td.textContent = text;
-    row.appendChild(td);
-    return td;
-  }
 
   function head(table, labels) {
     const tr = table.tHead.insertRow();
