@@ -4,27 +4,18 @@ of the detail view checked against the engine, and the one-line errors of folder
 whole results."""
 
 import base64
-import json
-import re
 import shutil
 
 import numpy as np
 import pandas as pd
 import pytest
+from explorer_pages import assert_self_contained, page_data
 
 from evpowertrain.cli import run
 from evpowertrain.errors import EvptError
 from evpowertrain.explorer import EXPLORER_FILE, details, write_explorer
 from evpowertrain.explorer import data as saved
 from evpowertrain.model.motor_map import RPM_PER_RAD_S
-
-
-def page_data(path):
-    """The JSON data embedded in an explorer page."""
-    text = path.read_text(encoding="utf-8")
-    found = re.search(r'<script id="evpt-data" type="application/json">(.*?)</script>', text, re.S)
-    assert found, "no data in the page"
-    return json.loads(found.group(1).replace("<\\/", "</"))
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +29,7 @@ def floats(b64):
 
 def test_a_run_writes_a_self_contained_page(explorer_run):
     page = (explorer_run / EXPLORER_FILE).read_text(encoding="utf-8")
-    assert "<script src=" not in page and "<link " not in page  # nothing loaded from outside
-    assert "Plotly.newPlot" in page and "window.evptReady = true" in page
+    assert_self_contained(page)
     assert (explorer_run / EXPLORER_FILE).stat().st_size < 25e6
 
 

@@ -4,8 +4,6 @@ half-written folders, and the page in headless Chromium: the tables, every opera
 drawn, the topology and colour controls. A screenshot is written ($EVPT_SCREENSHOT_DIR to
 keep it)."""
 
-import json
-import re
 import shutil
 
 import pandas as pd
@@ -16,6 +14,7 @@ from browser import (
     page_fixture,  # noqa: F401 (the fixture `page`)
     screenshot,
 )
+from explorer_pages import assert_self_contained, page_data
 
 from evpowertrain.cli import run
 from evpowertrain.explorer import EXPLORER_FILE
@@ -41,20 +40,11 @@ def points(fixed_power_run):
     return pd.read_csv(fixed_power_run[0] / "operating_points.csv")
 
 
-def page_data(path):
-    """The JSON data embedded in an explorer page."""
-    text = path.read_text(encoding="utf-8")
-    found = re.search(r'<script id="evpt-data" type="application/json">(.*?)</script>', text, re.S)
-    assert found, "no data in the page"
-    return json.loads(found.group(1).replace("<\\/", "</"))
-
-
 def test_the_study_writes_a_self_contained_page(fixed_power_run):
     out, printed = fixed_power_run
     page = (out / EXPLORER_FILE).read_text(encoding="utf-8")
     assert str(out / EXPLORER_FILE) in printed.replace("\n", "")  # listed with the files
-    assert "<script src=" not in page and "<link " not in page  # nothing loaded from outside
-    assert "Plotly.newPlot" in page and "window.evptReady = true" in page
+    assert_self_contained(page)
     assert str(out) not in page  # the same results give the same page wherever they lie
     assert page_data(out / EXPLORER_FILE)["kind"] == "fixed-power"
 

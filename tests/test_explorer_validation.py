@@ -17,6 +17,7 @@ from browser import (
     screenshot,
 )
 from epa_rows import packaged_rows, rows
+from explorer_pages import assert_self_contained, page_data
 
 from evpowertrain.cli import run
 from evpowertrain.explorer import EXPLORER_FILE, write_explorer
@@ -66,20 +67,11 @@ def results(validation_run):
     )
 
 
-def page_data(path):
-    """The JSON data embedded in an explorer page."""
-    text = path.read_text(encoding="utf-8")
-    found = re.search(r'<script id="evpt-data" type="application/json">(.*?)</script>', text, re.S)
-    assert found, "no data in the page"
-    return json.loads(found.group(1).replace("<\\/", "</"))
-
-
 def test_the_study_writes_a_self_contained_page(validation_run):
     out, printed = validation_run
     page = (out / EXPLORER_FILE).read_text(encoding="utf-8")
     assert str(out / EXPLORER_FILE) in printed.replace("\n", "")  # listed with the files
-    assert "<script src=" not in page and "<link " not in page  # nothing loaded from outside
-    assert "Plotly.newPlot" in page and "window.evptReady = true" in page
+    assert_self_contained(page)
     assert str(out) not in page  # the same results give the same page wherever they lie
     assert page_data(out / EXPLORER_FILE)["kind"] == "validation"
 
