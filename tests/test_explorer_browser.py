@@ -69,7 +69,7 @@ def _set_limit(page, metric, value):
 
 
 def _optimum_ids(page):
-    rows = page.query_selector_all("#optima-table tbody tr")
+    rows = page.query_selector_all("#optima-table tbody tr[data-topology]")
     return {r.get_attribute("data-topology"): r.get_attribute("data-design-id") for r in rows}
 
 
@@ -133,6 +133,12 @@ def test_clicking_a_point_shows_its_id_and_trace(explorer, explorer_run):
     assert "CADC energy" in table and "kWh/100 km" in table
     assert explorer.evaluate("document.getElementById('detail-map').data.length") >= 3
     assert explorer.evaluate("document.getElementById('detail-energy').data.length") == 2
+    # the case study, from its row of the optima table
+    explorer.click('#optima-table tr[data-role="case-study"] a.design')
+    explorer.wait_for_function(
+        "document.getElementById('detail-trace').dataset.design === 'case study'"
+    )
+    assert explorer.text_content("#detail-id") == "case study"
     assert explorer.console_errors == []
 
 

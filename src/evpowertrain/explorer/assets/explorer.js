@@ -126,12 +126,24 @@
   function optimaTable(counts) {
     const m = DATA.metrics;
     const cols = ["energy", "accel", "cost", "range"];
+    const target = state.minimise;
     $("optima-table").tHead.innerHTML = "<tr><th>topology</th><th>design</th>" +
       cols.map((c) => `<th>${m[c].label} (${m[c].unit})</th>`).join("") +
-      "<th>pass the limits</th></tr>";
+      `<th>${m[target].label} against the case study (%)</th><th>pass the limits</th></tr>`;
     const body = $("optima-table").tBodies[0];
     body.innerHTML = "";
     const fronts = frontsOf(state.case);
+    const cs = DATA.case_study[state.case];
+    const base = cs && cs.feasible ? cs.metrics[target] : null;
+    const against = (v) => (base && v !== null ? fmt(100 * (v / base - 1), 3) : "-");
+    if (cs) {
+      const tr = document.createElement("tr");
+      tr.dataset.role = "case-study";
+      tr.innerHTML = `<td>case study (${cs.topology})</td>` +
+        `<td><a class="design" href="#detail" data-id="case study">case study</a>${cs.feasible ? "" : " (infeasible)"}</td>` +
+        cols.map((c) => `<td>${fmt(cs.metrics[c], 5)}</td>`).join("") + "<td>0</td><td></td>";
+      body.appendChild(tr);
+    }
     for (const topo of Object.keys(DATA.topologies)) {
       const front = fronts[topo];
       if (!front) continue;
@@ -145,13 +157,13 @@
         tr.className = "none";
         tr.dataset.designId = "";
         tr.innerHTML = `<td>${swatch}${topo}</td><td>none passes</td>` +
-          cols.map(() => "<td>-</td>").join("") + `<td>0 of ${total}</td>`;
+          cols.map(() => "<td>-</td>").join("") + `<td>-</td><td>0 of ${total}</td>`;
       } else {
         const id = idOf(state.case, topo, k);
         tr.dataset.designId = id;
         tr.innerHTML = `<td>${swatch}${topo}</td><td><a class="design" href="#detail" data-id="${id}">${id}</a></td>` +
           cols.map((c) => `<td>${fmt(front.metrics[c][k], 5)}</td>`).join("") +
-          `<td>${counts[topo]} of ${total}</td>`;
+          `<td>${against(front.metrics[target][k])}</td><td>${counts[topo]} of ${total}</td>`;
       }
       body.appendChild(tr);
     }
