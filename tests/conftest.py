@@ -25,8 +25,9 @@ def problem(study):
     return problem_for(study, study.cases[0], "IWM-SA")
 
 
-#: A small study for the explorer's tests: two topologies, two payload cases and the paper's
-#: Table 6 and Table 7 optima, on a budget that runs in seconds.
+#: A small study for the explorer's tests: two topologies, two payload cases, the paper's
+#: Table 6 and Table 7 optima and one with both bounds on a metric and a mass limit, on a
+#: budget that runs in seconds.
 EXPLORER_STUDY = """
 name = "explorer-small"
 description = "A small study for the explorer's tests."
@@ -52,6 +53,10 @@ constraints = [{ metric = "accel", max = 9.9 }]
 name = "table7"
 minimise = "cost"
 constraints = [{ metric = "energy", max = 16.45 }]
+[[optima]]
+name = "window"
+minimise = "energy"
+constraints = [{ metric = "accel", min = 7.0, max = 11.0 }, { metric = "mass", max = 1560.0 }]
 """
 
 

@@ -4,6 +4,7 @@ of the detail view checked against the engine, and the one-line errors of folder
 whole results."""
 
 import base64
+import re
 import shutil
 
 import numpy as np
@@ -154,28 +155,106 @@ def test_evpt_explore_refuses_a_folder_without_results(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize(
-    "damage",
-    ["no fronts", "truncated study", "no optimum table", "empty history", "bad feasible"],
-)
+def _lines(path, keep):
+    """Keep the lines of `path` that `keep(line number, line)` says to (line 0: the header)."""
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join(line for i, line in enumerate(lines) if keep(i, line)))
+
+
+def _drop_column(path, name):
+    table = pd.read_csv(path)
+    table.drop(columns=[name]).to_csv(path, index=False)
+
+
+#: Ways a results folder is half-written or damaged, each with a word its error must hold.
+DAMAGE = {
+    "no fronts": (lambda d: (d / "fronts.csv").unlink(), "fronts.csv"),
+    "truncated study": (
+        lambda d: (d / "study.json").write_text((d / "study.json").read_text()[:50]),
+        "cannot read",
+    ),
+    "no optimum table": (lambda d: (d / "table6.csv").unlink(), "table6.csv missing"),
+    "empty history": (lambda d: (d / "hypervolume.csv").write_text(""), "cannot read"),
+    "history header only": (lambda d: _lines(d / "hypervolume.csv", lambda i, _: i == 0), "no "),
+    "fronts header only": (lambda d: _lines(d / "fronts.csv", lambda i, _: i == 0), "no design"),
+    "fronts cut off": (
+        lambda d: (d / "fronts.csv").write_text((d / "fronts.csv").read_text()[:-7]),
+        "cut off",
+    ),
+    "a topology missing": (
+        lambda d: _lines(d / "fronts.csv", lambda i, line: i == 0 or ",IWM-SA," not in line),
+        "topology IWM-SA",
+    ),
+    "a metric column missing": (
+        lambda d: _drop_column(d / "fronts.csv", "accel_0_100_s"),
+        "accel_0_100_s",
+    ),
+    "a design variable missing": (lambda d: _drop_column(d / "fronts.csv", "front_ratio"), "ratio"),
+    "a guidelines column missing": (
+        lambda d: _drop_column(d / "guidelines.csv", "objectives"),
+        "guidelines.csv",
+    ),
+    "bad feasible": (
+        lambda d: (d / "fronts.csv").write_text(
+            (d / "fronts.csv").read_text().replace(",True,", ",maybe,", 1)
+        ),
+        "feasible",
+    ),
+}
+
+
+@pytest.mark.parametrize("damage", list(DAMAGE))
 def test_evpt_explore_refuses_half_written_results(explorer_run, tmp_path, capsys, damage):
     broken = tmp_path / "broken"
     shutil.copytree(explorer_run, broken, ignore=shutil.ignore_patterns("*.png", "*.svg", "*.html"))
-    if damage == "no fronts":
-        (broken / "fronts.csv").unlink()
-    elif damage == "truncated study":
-        (broken / "study.json").write_text((broken / "study.json").read_text()[:50])
-    elif damage == "no optimum table":
-        (broken / "table6.csv").unlink()
-    elif damage == "empty history":
-        (broken / "hypervolume.csv").write_text("")
-    else:
-        text = (broken / "fronts.csv").read_text().replace(",True,", ",maybe,", 1)
-        (broken / "fronts.csv").write_text(text)
+    make, word = DAMAGE[damage]
+    make(broken)
     assert run(["explore", str(broken)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert word in err, err
     assert not (broken / EXPLORER_FILE).exists()
+
+
+def test_evpt_explore_refuses_a_file(explorer_run, capsys):
+    assert run(["explore", str(explorer_run / "fronts.csv")]) == 2
+    assert "a file, not a folder" in capsys.readouterr().err
+
+
+def test_every_axis_of_the_study_page_names_its_unit(payload):
+    """Each axis with a title (2-D, 3-D, every subplot) has its unit in brackets, but for the
+    axes of names (categories)."""
+    figures = [
+        *(f for views in payload["figures"]["views"].values() for f in views.values()),
+        *(payload["figures"][k] for k in ("trace", "energy", "hypervolume", "guidelines")),
+    ]
+    titled = 0
+    for fig in figures:
+        layout = fig["layout"]
+        axes = [v for k, v in layout.items() if re.fullmatch(r"[xyz]axis\d*", k)]
+        axes += [v for k, v in layout.get("scene", {}).items() if k.endswith("axis")]
+        for axis in axes:
+            text = axis.get("title", {}).get("text", "")
+            if text and axis.get("type") != "category":
+                titled += 1
+                assert re.search(r"\(.+\)", text), text
+    assert titled >= 2 * 4 * len(payload["cases"])
+
+
+def test_the_page_colours_each_topology_as_the_static_figures(payload):
+    from matplotlib.colors import to_hex
+
+    from evpowertrain.reporting.front_figures import topology_style
+
+    names = list(payload["topologies"])
+    for topo, style in payload["topologies"].items():
+        assert style["colour"] == to_hex(topology_style(topo, names)[1])
+    for views in payload["figures"]["views"].values():
+        for fig in views.values():
+            for trace in fig["data"]:
+                if trace.get("meta", {}).get("role") == "front":
+                    colour = payload["topologies"][trace["meta"]["topology"]]["colour"]
+                    assert trace["marker"]["color"] == colour
 
 
 @pytest.mark.parametrize("count", [-1, 201])

@@ -73,6 +73,15 @@ def _optimum_ids(page):
     return {r.get_attribute("data-topology"): r.get_attribute("data-design-id") for r in rows}
 
 
+def test_the_page_loads_nothing_from_outside(browser, explorer_run):
+    page = new_page(browser)
+    requests = []
+    page.on("request", lambda r: requests.append(r.url))
+    open_file(page, explorer_run / EXPLORER_FILE)
+    page.context.close()
+    assert requests and all(u.split(":")[0] in ("file", "data", "blob") for u in requests)
+
+
 def test_the_page_draws_every_front_design_without_errors(explorer, explorer_run, tmp_path):
     fronts = pd.read_csv(explorer_run / "fronts.csv")
     for case in ("unladen", "full_payload"):
@@ -142,16 +151,90 @@ def test_clicking_a_point_shows_its_id_and_trace(explorer, explorer_run):
     assert explorer.console_errors == []
 
 
-def test_a_selection_in_one_view_highlights_the_same_designs_in_the_others(explorer):
-    selected = explorer.evaluate(
+def test_every_preset_gives_the_rows_of_its_optimum_table(explorer, explorer_run):
+    """Each of the study's optima set from the preset list (minimised metric and both bounds)
+    marks, in both cases, the designs of its CSV table, and a limit changes the pick."""
+    fronts = pd.read_csv(explorer_run / "fronts.csv")
+    options = explorer.eval_on_selector_all("#preset option", "os => os.map(o => o.value)")
+    assert set(options) == {"", "table6", "table7", "window"}
+    unconstrained = {}
+    for case in ("unladen", "full_payload"):
+        explorer.select_option("#case", case)
+        explorer.click("#reset")
+        explorer.select_option("#minimise", "energy")
+        explorer.wait_for_function("window.evpt.settled()")
+        unconstrained[case] = _optimum_ids(explorer)
+        for name in ("table6", "table7", "window"):
+            explorer.select_option("#preset", name)
+            explorer.wait_for_function("window.evpt.settled()")
+            shown = _optimum_ids(explorer)
+            table = pd.read_csv(explorer_run / f"{name}.csv")
+            rows = table[(table["case"] == case) & (table["design"] == "optimum")]
+            assert set(shown) == set(rows["topology"]), (case, name)
+            for _, row in rows.iterrows():
+                ident = shown[row["topology"]]
+                assert bool(ident) == bool(row["found"]), (case, name, row["topology"])
+                if not row["found"]:
+                    continue
+                _, topo, k = ident.split("/")
+                design = fronts[(fronts["case"] == case) & (fronts["topology"] == topo)]
+                design = design.iloc[int(k)]
+                for column in ("energy_kwh_per_100km", "cost_usd", "accel_0_100_s", "mass_kg"):
+                    assert design[column] == pytest.approx(row[column], rel=1e-5), (name, column)
+    explorer.select_option("#case", "unladen")
+    explorer.select_option("#preset", "table6")
+    explorer.wait_for_function("window.evpt.state.case === 'unladen' && window.evpt.settled()")
+    assert _optimum_ids(explorer) != unconstrained["unladen"]  # the 9.9 s limit moved one
+    assert explorer.console_errors == []
+
+
+def test_a_box_drawn_in_one_view_selects_the_same_designs_in_the_others(explorer):
+    """A drag with the mouse over the middle of the energy-against-0-100 view: the cost views
+    select the designs inside the box, and the 3-D view fades the others."""
+    box = explorer.evaluate(
         """() => { const gd = document.getElementById('view-energy-accel');
-        const i = gd.data.findIndex(d => d.meta && d.meta.role === 'front');
-        const pts = [0, 1, 2].map(k => ({curveNumber: i, pointIndex: k, data: gd.data[i]}));
-        gd.emit('plotly_selected', {points: pts});
-        const other = document.getElementById('view-cost-energy');
-        const j = other.data.findIndex(d => d.meta && d.meta.role === 'front'
-          && d.meta.topology === gd.data[i].meta.topology);
-        return Array.from(other.data[j].selectedpoints); }"""
+        const xa = gd._fullLayout.xaxis, ya = gd._fullLayout.yaxis;
+        const r = gd.getBoundingClientRect();
+        const [x0, x1] = [0.3, 0.7].map(f => xa._offset + f * xa._length);
+        const [y0, y1] = [0.2, 0.8].map(f => ya._offset + f * ya._length);
+        return {px: [r.left + x0, r.top + y0, r.left + x1, r.top + y1],
+                x: [xa.p2l(x0 - xa._offset), xa.p2l(x1 - xa._offset)].sort((a, b) => a - b),
+                y: [ya.p2l(y0 - ya._offset), ya.p2l(y1 - ya._offset)].sort((a, b) => a - b)}; }"""
     )
-    assert selected == [0, 1, 2]
+    x0, y0, x1, y1 = box["px"]
+    explorer.mouse.move(x0, y0)
+    explorer.mouse.down()
+    explorer.mouse.move((x0 + x1) / 2, (y0 + y1) / 2, steps=5)
+    explorer.mouse.move(x1, y1, steps=5)
+    explorer.mouse.up()
+    explorer.wait_for_function("window.evpt.state.selection !== null && window.evpt.settled()")
+    fronts = explorer.evaluate("window.evpt.data.fronts.unladen")
+    expected = {
+        topo: sorted(
+            k
+            for k, (a, e) in enumerate(
+                zip(f["metrics"]["accel"], f["metrics"]["energy"], strict=True)
+            )
+            if box["x"][0] <= a <= box["x"][1] and box["y"][0] <= e <= box["y"][1]
+        )
+        for topo, f in fronts.items()
+    }
+    assert sum(map(len, expected.values())) > 0
+    for view in ("view-cost-energy", "view-cost-accel"):
+        selected = explorer.evaluate(
+            """(id) => { const gd = document.getElementById(id); const out = {};
+            gd.data.forEach(d => { if (d.meta && d.meta.role === 'front')
+              out[d.meta.topology] = Array.from(d.selectedpoints || []).sort((a, b) => a - b); });
+            return out; }""",
+            view,
+        )
+        assert selected == expected, view
+    faded = explorer.evaluate(
+        """() => { const gd = document.getElementById('view-3d'); const out = {};
+        gd.data.forEach(d => { if (d.meta && d.meta.role === 'front')
+          out[d.meta.topology] = d.marker.color.map((c, k) => c.startsWith('rgba') ? -1 : k)
+            .filter(k => k >= 0); });
+        return out; }"""
+    )
+    assert faded == expected
     assert explorer.console_errors == []

@@ -92,6 +92,7 @@ def test_evpt_explore_writes_the_page_again(fixed_power_run, tmp_path, capsys):
         ("table5 header only", "table5.csv (it has no rows"),
         ("table5 garbage", "cannot read table5.csv"),
         ("envelopes bad flag", "follows_cadc at line 2"),
+        ("operating points cut off", "operating_points.csv (it is cut off"),
     ],
 )
 def test_half_written_results_are_one_line_exit_2(
@@ -105,6 +106,9 @@ def test_half_written_results_are_one_line_exit_2(
         t5.write_text(t5.read_text().splitlines()[0] + "\n")
     elif damage == "table5 garbage":
         t5.write_text("garbage")
+    elif damage == "operating points cut off":
+        points = broken / "operating_points.csv"
+        points.write_bytes(points.read_bytes()[:400].rstrip(b"\n"))
     else:
         envelopes = broken / "envelopes.csv"
         envelopes.write_text(envelopes.read_text().replace(",True,", ",sometimes,", 1))

@@ -131,6 +131,7 @@ def test_evpt_explore_writes_the_page_again(validation_run, tmp_path, capsys):
         ("results word for a number", "not a number"),
         ("bad feasible", "not True or False"),
         ("bad parameters", "cannot read parameters.json"),
+        ("summary cut off", "summary.csv (it is cut off"),
     ],
 )
 def test_half_written_results_are_one_line_exit_2(validation_run, tmp_path, capsys, damage, needle):
@@ -149,6 +150,9 @@ def test_half_written_results_are_one_line_exit_2(validation_run, tmp_path, caps
         results.write_text(re.sub(r",udds,[0-9.]+,", ",udds,lots,", text, count=1))
     elif damage == "bad feasible":
         results.write_text(text.replace(",True,", ",maybe,", 1))
+    elif damage == "summary cut off":
+        summary = broken / "summary.csv"
+        summary.write_bytes(summary.read_bytes()[:-5])
     else:
         (broken / "parameters.json").write_text('{"parameters": {"charger_efficiency": 2}}')
     assert run(["explore", str(broken)]) == 2

@@ -20,6 +20,7 @@ from rich.text import Text
 from evpowertrain import files as atomic
 from evpowertrain.errors import EvptError, invalid
 from evpowertrain.evaluation import finite_or_none, simulate
+from evpowertrain.explorer import DEFAULT_DESIGNS_PER_FRONT
 from evpowertrain.model.cycles import PACKAGED_CYCLES, load_cycle
 from evpowertrain.model.design import default_design
 from evpowertrain.model.vehicle import load_vehicle
@@ -475,9 +476,10 @@ def explore_command(
         int,
         typer.Option(
             help="designs per front whose cycle traces the page holds (spread along the "
-            "front; the study's constrained optima are always added)"
+            "front; the study's constrained optima are always added); for optimisation and "
+            "sweep folders"
         ),
-    ] = 10,
+    ] = DEFAULT_DESIGNS_PER_FRONT,
 ) -> None:
     """Write RESULTS/explorer.html: an interactive page of the results (a study's fronts,
     limits, optima and each design's cycle trace), which opens offline in any browser."""

@@ -14,15 +14,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from evpowertrain.errors import EvptError, invalid
-from evpowertrain.explorer.data import is_study_folder, is_sweep_folder
-from evpowertrain.explorer.details import DEFAULT_DESIGNS_PER_FRONT
-from evpowertrain.explorer.fixed_power import is_fixed_power_folder, write_fixed_power_explorer
-from evpowertrain.explorer.page import write_study_explorer
-from evpowertrain.explorer.validation import is_validation_folder, write_validation_explorer
 from evpowertrain.outputs import EXPLORER_FILE
 
 __all__ = ["DEFAULT_DESIGNS_PER_FRONT", "EXPLORER_FILE", "write_explorer"]
 
+#: Designs per front that get a cycle trace unless the caller says otherwise.
+DEFAULT_DESIGNS_PER_FRONT = 10
 #: The most designs per front whose traces a page may hold (each adds some 60 kB).
 MAX_DESIGNS_PER_FRONT = 200
 
@@ -45,9 +42,16 @@ def write_explorer(out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER
         raise invalid(
             "designs per front", designs_per_front, f"a whole number 0-{MAX_DESIGNS_PER_FRONT}"
         )
+    # imported here: plotly and the pages' modules load only when a page is written
+    from evpowertrain.explorer.data import is_study_folder, is_sweep_folder
+    from evpowertrain.explorer.fixed_power import is_fixed_power_folder, write_fixed_power_explorer
+    from evpowertrain.explorer.page import write_study_explorer
+    from evpowertrain.explorer.validation import is_validation_folder, write_validation_explorer
+
     folder = Path(out)
     if not folder.is_dir():
-        raise EvptError(f"results folder = '{folder}' is not allowed: it does not exist")
+        what = "a file, not a folder" if folder.exists() else "it does not exist"
+        raise EvptError(f"results folder = '{folder}' is not allowed: {what}")
     if is_study_folder(folder) or is_sweep_folder(folder):
         return write_study_explorer(folder, designs_per_front)
     if is_validation_folder(folder):

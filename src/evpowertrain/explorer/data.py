@@ -17,15 +17,23 @@ import numpy as np
 import pandas as pd
 
 from evpowertrain.errors import EvptError, invalid, kind_of, read_json
-from evpowertrain.explorer.tables import numbers
+from evpowertrain.explorer.tables import ends_with_line_break, numbers
 from evpowertrain.optimisation.objectives import METRICS
 from evpowertrain.optimisation.study import Study, study_from_dict
-from evpowertrain.outputs import SWEEP_PARETO_FILE, SWEEP_STUDY_FILE
+from evpowertrain.outputs import (
+    GUIDELINES_FILE,
+    HISTORY_FILE,
+    NO_FEASIBLE_FILE,
+    PARETO_FILE,
+    SWEEP_PARETO_FILE,
+    SWEEP_STUDY_FILE,
+)
 from evpowertrain.reporting.optima import case_study_table, optimum_table
 from evpowertrain.results import REQUIRED_FILES, SavedResults, read_designs, read_results
 
-#: The metrics the explorer plots and constrains, in the order of its controls.
-EXPLORER_METRICS = ("energy", "accel", "cost", "range")
+#: The metrics the explorer plots and constrains, in the order of its controls: all of
+#: `optimisation.objectives.METRICS`, so that every optimum of a study can be set on the page.
+EXPLORER_METRICS = ("energy", "accel", "cost", "range", "mass")
 #: Design variables with their labels and units, as in fronts.csv (absent ones are left out).
 VARIABLES = (
     ("front_kw", "front machine", "kW"),
@@ -35,7 +43,6 @@ VARIABLES = (
     ("battery_kwh", "battery", "kWh"),
     ("cells_series", "cells in series", "-"),
     ("cells_parallel", "cells in parallel", "-"),
-    ("mass_kg", "vehicle mass", "kg"),
 )
 
 
@@ -80,6 +87,7 @@ def read_study_results(out: Path) -> StudyResults:
     """The results folder `out` of `evpt optimise` / `evpt study paper`, whole: an `EvptError`
     naming what is missing or unreadable otherwise."""
     results = read_results(out)
+    check_whole(results)
     pareto = results.pareto
     fronts = []
     for case in results.study.cases:
@@ -87,6 +95,51 @@ def read_study_results(out: Path) -> StudyResults:
             rows = pareto[(pareto["case"] == case.name) & (pareto["topology"] == topo)]
             fronts.append(Front(case.name, topo, rows.reset_index(drop=True)))
     return StudyResults(results, fronts)
+
+
+#: The columns of guidelines.csv the page reads.
+GUIDELINE_COLUMNS = ("case", "objectives", "kind", "measure", "best", "values")
+
+
+def check_whole(results: SavedResults) -> None:
+    """An `EvptError` unless the saved results are whole: every table ends with its last line
+    (a file cut off mid-write does not), fronts.csv has every column the page reads (each
+    metric and each topology's design variables), a row for every case and topology that
+    no_feasible.json does not say found nothing, and hypervolume.csv one for every run."""
+    out, study = results.out, results.study
+    tables = [PARETO_FILE, HISTORY_FILE, GUIDELINES_FILE, *(f"{o.name}.csv" for o in study.optima)]
+    for name in tables:
+        if not ends_with_line_break(out / name):
+            raise EvptError(f"results folder {out}: {name} is cut off (no line break at its end)")
+    need = {m["column"] for m in metric_info(study).values()} | {"feasible"}
+    for topo in study.topologies:
+        need |= set(study.space(topo).names)
+    _require(out, PARETO_FILE, results.pareto, need)
+    _require(out, GUIDELINES_FILE, results.guidelines, set(GUIDELINE_COLUMNS))
+    pareto, history = results.pareto, results.history
+    for case in study.cases:
+        for topo in study.topologies:
+            run = f"case {case.name}, topology {topo}"
+            rows = (pareto["case"] == case.name) & (pareto["topology"] == topo)
+            if not rows.any() and f"{case.name} {topo}" not in results.no_feasible:
+                raise EvptError(
+                    f"results folder {out}: {PARETO_FILE} has no design of {run}, and "
+                    f"{NO_FEASIBLE_FILE} does not say that run found none: half-written?"
+                )
+            if not ((history["case"] == case.name) & (history["topology"] == topo)).any():
+                raise EvptError(
+                    f"results folder {out}: {HISTORY_FILE} has no generation of {run}: "
+                    "half-written?"
+                )
+
+
+def _require(out: Path, name: str, table: pd.DataFrame, columns: set[str]) -> None:
+    missing = sorted(columns - set(table.columns))
+    if missing:
+        raise EvptError(
+            f"results folder {out}: {name} lacks the column(s) {', '.join(missing)}; "
+            "write the results again (evpt optimise, or evpt report for the report's tables)"
+        )
 
 
 def read_sweep_results(out: Path) -> StudyResults:
@@ -102,7 +155,11 @@ def read_sweep_results(out: Path) -> StudyResults:
     if not isinstance(raw, dict):
         raise invalid(f"{out}/{SWEEP_STUDY_FILE}", kind_of(raw), "a JSON object (the study)")
     study = study_from_dict(raw, SWEEP_STUDY_FILE)
+    if not ends_with_line_break(out / SWEEP_PARETO_FILE):
+        raise EvptError(f"results folder {out}: {SWEEP_PARETO_FILE} is cut off (no line break)")
     rows = read_designs(out / SWEEP_PARETO_FILE)
+    need = {m["column"] for m in metric_info(study).values()} | {"case", "topology", "feasible"}
+    _require(out, SWEEP_PARETO_FILE, rows, need)
     swept = [t for t in study.topologies if t in set(rows.get("topology", []))]
     if rows.empty or not swept:
         raise EvptError(f"results folder {out}: {SWEEP_PARETO_FILE} holds no designs")
@@ -193,9 +250,7 @@ def optima_settings(study: Study) -> list[dict]:
     out = []
     for o in study.optima:
         limits: dict[str, dict[str, float | None]] = {}
-        for c in o.constraints:
-            if c.metric not in EXPLORER_METRICS:
-                continue
+        for c in o.constraints:  # every metric has its controls (EXPLORER_METRICS)
             limits.setdefault(c.metric, {"min": None, "max": None})
             if c.min is not None:
                 limits[c.metric]["min"] = c.min
@@ -217,28 +272,20 @@ def optimum_ids(data: StudyResults) -> dict[str, list[str]]:
     """The design id of each of the study's constrained optima, per optimum name (those found),
     picked by `reporting.optima.optimum_table` from the saved fronts."""
     study = data.study
+    out: dict[str, list[str]] = {o.name: [] for o in study.optima}
+    if not data.fronts:
+        return out
     pareto = pd.concat(
-        [f.rows.assign(_k=np.arange(len(f.rows))) for f in data.fronts], ignore_index=True
+        [f.rows.assign(front_row=np.arange(len(f.rows))) for f in data.fronts], ignore_index=True
     )
-    out: dict[str, list[str]] = {}
     for o in study.optima:
-        table = optimum_table(pareto, o, study.range_cycle)
-        ids = []
-        for _, row in table[table["found"].astype(bool)].iterrows():
-            front = data.front(str(row["case"]), str(row["topology"]))
-            if front is None:
-                continue
-            ids.append(_match(front, row, METRICS[o.minimise].column(study.range_cycle)))
-        out[o.name] = ids
+        table = optimum_table(pareto, o, study.range_cycle, carry=("front_row",))
+        found = table[table["found"].astype(bool)]
+        out[o.name] = [
+            design_id(str(row["case"]), str(row["topology"]), int(row["front_row"]))
+            for _, row in found.iterrows()
+        ]
     return out
-
-
-def _match(front: Front, row: pd.Series, target: str) -> str:
-    """The id of the front row that `optimum_table` picked (the first with its exact value)."""
-    hits = np.flatnonzero(front.rows[target].to_numpy() == row[target])
-    if hits.size == 0:  # optimum_table copies the row's values, so this does not happen
-        raise EvptError(f"optimum of {front.case} {front.topology} not found on its front")
-    return design_id(front.case, front.topology, int(hits[0]))
 
 
 def history_lines(results: SavedResults) -> dict[str, dict[str, dict]]:
@@ -261,9 +308,11 @@ def guideline_rows(results: SavedResults) -> list[dict]:
         scores = _parse_values(str(g.get("values", "")))
         if not scores:
             continue
-        best = max(scores.values()) if g["kind"] != "single" else min(scores.values())
+        # a hypervolume, or a maximised metric ("max range_..."), is better the larger it is
+        larger = g["kind"] != "single" or str(g["measure"]).startswith("max")
+        best = max(scores.values()) if larger else min(scores.values())
         relative = {
-            t: (100.0 * (best / v if g["kind"] == "single" else v / best)) if v else None
+            t: (100.0 * (v / best if larger else best / v)) if v and best else None
             for t, v in scores.items()
         }
         rows.append(

@@ -25,9 +25,7 @@ from evpowertrain.model.topology import AxleDrive
 from evpowertrain.model.vehicle import Vehicle
 from evpowertrain.optimisation.objectives import METRICS
 
-#: Designs per front that get a trace unless the caller says otherwise.
-DEFAULT_DESIGNS_PER_FRONT = 10
-#: Energy balance terms (engine result column, label), in kWh/100 km on the page.
+#: Energy balance terms (engine result columns, label), in kWh/100 km on the page.
 ENERGY_TERMS = (
     ("rolling_j", "rolling resistance"),
     ("aero_j", "aerodynamic drag"),
@@ -36,6 +34,9 @@ ENERGY_TERMS = (
     ("battery_j", "battery (internal resistance)"),
     ("friction_j", "friction brakes"),
     ("auxiliary_j", "auxiliaries"),
+    # what the vehicle holds at the end that it did not at the start (0 for a cycle that ends
+    # at rest where it began, as the packaged ones do), so that the terms add up to the cells'
+    ("kinetic_j potential_j", "kinetic and potential energy (net)"),
 )
 _J_PER_KWH = 3.6e6
 MAP_NAMES = ("central", "in-wheel")  # engine map_id 0 and 1
@@ -156,7 +157,8 @@ def simulate_details(
             "battery_kw": float32_b64(trace["battery_power_w"] / 1000.0),
             "soc_pct": float32_b64(trace["soc"] * 100.0),
             "energy_kwh_per_100km": {
-                label: float(run.column(column)[0]) * per_100km for column, label in ENERGY_TERMS
+                label: sum(float(run.column(c)[0]) for c in columns.split()) * per_100km
+                for columns, label in ENERGY_TERMS
             },
             "cells_kwh_per_100km": float(run.column("cells_j")[0]) * per_100km,
             "completed": status == engine.OK,

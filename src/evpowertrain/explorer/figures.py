@@ -33,6 +33,12 @@ def axis_title(metrics: dict[str, dict], name: str) -> str:
     return f"{m['label']} ({m['unit']})"
 
 
+def short_title(metrics: dict[str, dict], name: str) -> str:
+    """'energy (kWh/100 km)', '0-100 km/h (s)', 'cost (US$)'."""
+    words = {"energy": "energy", "accel": "0-100 km/h", "cost": "cost", "range": "range"}
+    return f"{words.get(name, name)} ({metrics[name]['unit']})"
+
+
 def _hover(case: str, topo: str, fields: list[tuple[str, str, str, str]]) -> str:
     """A hovertemplate: the design id, then one line per (label, customdata index, format,
     unit)."""
@@ -48,11 +54,11 @@ def _custom(front: dict, metrics: dict[str, dict], variables: dict[str, tuple[st
     fields = []
     for column, values in front["variables"].items():
         label, unit = variables[column]
-        fmt = ".0f" if column in ("cells_series", "mass_kg") else ".4g"
+        fmt = ".0f" if column == "cells_series" else ".4g"
         fields.append((label, str(len(columns)), fmt, "" if unit == "-" else unit))
         columns.append(values)
     for name, m in metrics.items():
-        fmt = {"energy": ".3f", "accel": ".2f", "cost": ",.0f", "range": ".1f"}[name]
+        fmt = {"energy": ".3f", "accel": ".2f", "cost": ",.0f", "range": ".1f"}.get(name, ".0f")
         fields.append((m["label"], str(len(columns)), fmt, m["unit"]))
         columns.append(front["metrics"][name])
     rows = [list(r) for r in zip(*columns, strict=True)]
@@ -105,7 +111,7 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
                 visible="legendonly",
                 marker={
                     "color": style["colour"],
-                    "symbol": "circle-open" if not three_d else "circle-open",
+                    "symbol": "circle-open",
                     "size": 3 if three_d else 5,
                 },
                 hovertemplate=f"{topo} dense sweep<extra></extra>",
@@ -128,7 +134,7 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
                 name="case study" + ("" if cs["feasible"] else " (infeasible)"),
                 marker={  # as in the static figures: a gold star edged in black
                     "color": CASE_STUDY_COLOUR,
-                    "symbol": "cross" if three_d else "star",
+                    "symbol": "x" if three_d else "star",
                     "size": 8 if three_d else 16,
                     "line": {"color": "#000000", "width": 1},
                 },
@@ -146,8 +152,8 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
             name="constrained optimum",
             marker={
                 "color": [],
-                "symbol": "diamond" if three_d else "star-diamond",
-                "size": 9 if three_d else 18,
+                "symbol": "diamond-open" if three_d else "star-diamond",
+                "size": 12 if three_d else 18,
                 "line": {"color": "#000000", "width": 2},
             },
             customdata=[],
@@ -159,9 +165,10 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
     if three_d:
         fig.update_layout(
             scene={
-                "xaxis": {"title": {"text": axis_title(metrics, axes[0])}},
-                "yaxis": {"title": {"text": axis_title(metrics, axes[1])}},
-                "zaxis": {"title": {"text": axis_title(metrics, axes[2])}},
+                # short titles: plotly clips long ones in a 3-D scene
+                "xaxis": {"title": {"text": short_title(metrics, axes[0])}},
+                "yaxis": {"title": {"text": short_title(metrics, axes[1])}},
+                "zaxis": {"title": {"text": short_title(metrics, axes[2])}},
             },
             title={"text": "All three objectives", **title},
         )
@@ -191,7 +198,7 @@ def _symbol(marker: str, three_d: bool) -> str:
     if not three_d:
         return marker
     known = {"circle", "square", "diamond", "cross", "x"}  # what scatter3d draws
-    return {"triangle-up": "circle-open", "triangle-down": "square-open"}.get(
+    return {"triangle-up": "cross", "triangle-down": "square-open"}.get(
         marker, marker if marker in known else "circle"
     )
 
@@ -297,7 +304,7 @@ def hypervolume_figure(data: dict) -> dict[str, Any]:
                 row=1,
                 col=col,
             )
-        fig.update_xaxes(title_text="generation", row=1, col=col)
+        fig.update_xaxes(title_text="generation (-)", row=1, col=col)
     fig.update_yaxes(title_text="hypervolume (normalised objectives, -)", row=1, col=1)
     fig.update_layout(
         template="plotly_white",
@@ -342,7 +349,8 @@ def guideline_figure(data: dict) -> dict[str, Any]:
                 col=col,
             )
         fig.update_xaxes(title_text="score relative to the best topology (%)", row=1, col=col)
-    fig.update_yaxes(autorange="reversed", title_text="objectives", row=1, col=1)
+    fig.update_yaxes(autorange="reversed", type="category")
+    fig.update_yaxes(title_text="objectives", row=1, col=1)
     fig.update_layout(
         template="plotly_white",
         font=_FONT,

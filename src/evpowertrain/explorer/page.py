@@ -18,8 +18,8 @@ from plotly.offline import get_plotlyjs
 
 from evpowertrain import files as atomic
 from evpowertrain._version import __version__
+from evpowertrain.explorer import DEFAULT_DESIGNS_PER_FRONT, details, figures, tables
 from evpowertrain.explorer import data as saved
-from evpowertrain.explorer import details, figures, tables
 from evpowertrain.explorer.data import StudyResults
 from evpowertrain.outputs import EXPLORER_FILE
 
@@ -126,7 +126,7 @@ def _escape_html(text: str) -> str:
 
 
 def write_study_explorer(
-    out: str | Path, designs_per_front: int = details.DEFAULT_DESIGNS_PER_FRONT
+    out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER_FRONT
 ) -> Path:
     """Write `out/explorer.html` from the results saved in `out` (atomically); returns its
     path. An `EvptError` if `out` holds no whole results."""

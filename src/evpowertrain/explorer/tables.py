@@ -50,6 +50,15 @@ def kind_present(folder: Path, required: Sequence[str], kind: str) -> bool:
     return True
 
 
+def ends_with_line_break(path: Path) -> bool:
+    """Does the file end with a line break, as every table written whole does?"""
+    with path.open("rb") as f:
+        if f.seek(0, 2) == 0:
+            return False
+        f.seek(-1, 2)
+        return f.read(1) == b"\n"
+
+
 def unreadable(path: Path, reason: str) -> EvptError:
     reason = " ".join(str(reason).split())
     return EvptError(f"results folder {path.parent}: cannot read {path.name} ({reason})")
@@ -67,6 +76,8 @@ def read_table(
     `EvptError` if it cannot be read, lacks a column, has a word where a number belongs, or
     (with `rows`) has no rows."""
     words = {c: str for c in (*text, *flags)}
+    if not ends_with_line_break(path):
+        raise unreadable(path, "it is cut off (no line break at its end): half-written?")
     try:
         table = pd.read_csv(path, dtype=words, keep_default_na=False, na_values=[""])
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:

@@ -82,6 +82,7 @@ def optimum_table(
     *,
     cases: Sequence[str] | None = None,
     topologies: Sequence[str] | None = None,
+    carry: Sequence[str] = (),
 ) -> pd.DataFrame:
     """For each case and topology, the feasible front design that minimises `optimum.minimise`
     (maximises range) among those meeting `optimum.constraints`, e.g. least energy with
@@ -91,7 +92,8 @@ def optimum_table(
     found), front_size (feasible front designs), candidates (those meeting the constraints), the
     design variables, total_kw, every metric, `meets_<metric>` per constraint and on_bound.
     `cases` and `topologies` default to those in `fronts`; a pair with no front designs gets
-    found=False."""
+    found=False. The columns of `carry` (say, a row number) are copied from the chosen rows
+    too, after the rest."""
     fronts = tidy_fronts(fronts)
     target = METRICS[optimum.minimise].column(range_cycle)
     maximise = METRICS[optimum.minimise].maximise
@@ -99,7 +101,7 @@ def optimum_table(
     topologies = list(topologies or dict.fromkeys(fronts["topology"]))
     feasible = fronts[fronts["feasible"]]
     payload = fronts.groupby("case")["payload_kg"].first()
-    values = [c for c in (*VARIABLE_COLUMNS, *metric_columns(range_cycle)) if c in fronts]
+    values = [c for c in (*VARIABLE_COLUMNS, *metric_columns(range_cycle), *carry) if c in fronts]
     rows = []
     for case in cases:
         for topo in topologies:

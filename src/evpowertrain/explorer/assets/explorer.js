@@ -6,19 +6,24 @@
   const { DATA, CONFIG, $, clone, decode, fmt, rgba } = EVPT;
   const FIG = DATA.figures;
   const RPM_PER_RAD_S = 60 / (2 * Math.PI);
-  const LIMITS = [ // metric, bound, control label
-    ["accel", "max", "0-100 km/h at most"],
-    ["cost", "max", "cost at most"],
-    ["energy", "max", "energy at most"],
-    ["range", "min", "range at least"],
-  ];
+  // Each metric's limits: the usual one first (its control's id is limit-<metric>), then the
+  // other (limit-<metric>-min or -max), so that any optimum of a study can be set.
+  const LIMITS = [ // metric, usual bound, name
+    ["accel", "max", "0-100 km/h"],
+    ["cost", "max", "cost"],
+    ["energy", "max", "energy"],
+    ["range", "min", "range"],
+    ["mass", "max", "mass"],
+  ].filter(([metric]) => DATA.metrics[metric]);
+  const other = (bound) => (bound === "max" ? "min" : "max");
+  const limitId = (metric, bound, usual) => (bound === usual ? `limit-${metric}` : `limit-${metric}-${bound}`);
+  const CONTROLS = LIMITS.flatMap(([metric, usual]) => [usual, other(usual)].map((bound) => [metric, bound, limitId(metric, bound, usual)]));
   const state = {
     case: DATA.cases[0].name,
     minimise: "energy",
     limits: {},
     selection: null, // {topology: Set of row numbers} while designs are selected
     optima: {}, // topology -> row number (-1: none passes) of the current case
-    shown: null,
   };
 
   const frontsOf = (c) => DATA.fronts[c] || {};
@@ -27,9 +32,9 @@
   // ---- limits and optima -------------------------------------------------------------
   function passes(front, k) {
     if (!front.feasible[k]) return false;
-    for (const [metric, bound] of LIMITS) {
-      const limit = state.limits[metric];
-      if (limit === null || limit === undefined) continue;
+    for (const [metric, bound] of CONTROLS) {
+      const limit = state.limits[metric][bound];
+      if (limit === null) continue;
       const v = front.metrics[metric][k];
       if (v === null) return false;
       if (bound === "max" && !(v <= limit)) return false;
@@ -168,8 +173,8 @@
       body.appendChild(tr);
     }
     body.querySelectorAll("a.design").forEach((a) => a.addEventListener("click", () => showDetail(a.dataset.id)));
-    const lim = LIMITS.filter(([mm]) => state.limits[mm] !== null && state.limits[mm] !== undefined)
-      .map(([mm, b]) => `${m[mm].label} ${b === "max" ? "&le;" : "&ge;"} ${state.limits[mm]} ${m[mm].unit}`);
+    const lim = CONTROLS.filter(([mm, b]) => state.limits[mm][b] !== null)
+      .map(([mm, b]) => `${m[mm].label} ${b === "max" ? "&le;" : "&ge;"} ${state.limits[mm][b]} ${m[mm].unit}`);
     $("optima-note").innerHTML = (DATA.metrics[state.minimise].maximise ? "Most " : "Least ") +
       m[state.minimise].label + ` among each front's feasible designs` +
       (lim.length ? ` with ${lim.join(" and ")}` : " (no limits set)") + `, case ${state.case}.`;
@@ -254,7 +259,6 @@
   }
 
   function showDetail(id) {
-    state.shown = id;
     const row = designRow(id);
     $("detail-id").textContent = id;
     $("detail-id").dataset.id = id;
@@ -332,7 +336,7 @@
       const torque = decode(axle.torque_nm);
       const xs = [], ys = [];
       for (let k = 0; k < torque.length; k++) {
-        if (v[k] <= 0.1 || torque[k] === 0 || !Number.isFinite(torque[k])) continue;
+        if (v[k] <= 0.36 || torque[k] === 0 || !Number.isFinite(torque[k])) continue; // 0.1 m/s
         xs.push(v[k] / 3.6 * axle.speed_per_mps * RPM_PER_RAD_S);
         ys.push(torque[k]);
       }
@@ -373,29 +377,33 @@
     }
     $("minimise").value = state.minimise;
     const span = $("limits");
-    for (const [metric, bound, label] of LIMITS) {
-      const l = document.createElement("label");
-      l.innerHTML = `${label} <input id="limit-${metric}" type="number" step="any" inputmode="decimal"> ${DATA.metrics[metric].unit}`;
+    const words = { max: "at most", min: "at least" };
+    for (const [metric, usual, name] of LIMITS) {
+      const l = document.createElement("span");
+      const box = (bound) => `<label>${words[bound]} <input id="${limitId(metric, bound, usual)}" ` +
+        `type="number" step="any" inputmode="decimal" aria-label="${name} ${words[bound]}"></label>`;
+      l.className = "limit";
+      l.innerHTML = `${name} ${box(usual)} ${DATA.metrics[metric].unit}, ${box(other(usual))}`;
       span.appendChild(l);
-      state.limits[metric] = null;
+      state.limits[metric] = { min: null, max: null };
     }
     for (const o of DATA.optima) $("preset").add(new Option(o.label, o.name));
     $("case").addEventListener("change", () => { state.case = $("case").value; drawCase(); });
     $("minimise").addEventListener("change", () => { state.minimise = $("minimise").value; refresh(); });
-    for (const [metric] of LIMITS) {
-      $(`limit-${metric}`).addEventListener("input", readLimits);
-      $(`limit-${metric}`).addEventListener("change", readLimits);
+    for (const [, , id] of CONTROLS) {
+      $(id).addEventListener("input", readLimits);
+      $(id).addEventListener("change", readLimits);
     }
     $("preset").addEventListener("change", () => applyPreset($("preset").value));
-    $("reset").addEventListener("click", () => { for (const [mm] of LIMITS) $(`limit-${mm}`).value = ""; readLimits(); });
+    $("reset").addEventListener("click", () => { for (const [, , id] of CONTROLS) $(id).value = ""; readLimits(); });
     $("clear-selection").addEventListener("click", clearSelection);
   }
 
   function readLimits() {
-    for (const [metric] of LIMITS) {
-      const text = $(`limit-${metric}`).value.trim();
+    for (const [metric, bound, id] of CONTROLS) {
+      const text = $(id).value.trim();
       const value = text === "" ? null : Number(text);
-      state.limits[metric] = value === null || Number.isFinite(value) ? value : null;
+      state.limits[metric][bound] = value === null || Number.isFinite(value) ? value : null;
     }
     refreshSoon();
   }
@@ -405,9 +413,9 @@
     if (!o) return;
     state.minimise = o.minimise;
     $("minimise").value = o.minimise;
-    for (const [metric, bound] of LIMITS) {
+    for (const [metric, bound, id] of CONTROLS) {
       const lim = o.limits[metric];
-      $(`limit-${metric}`).value = lim && lim[bound] !== null && lim[bound] !== undefined ? lim[bound] : "";
+      $(id).value = lim && lim[bound] !== null && lim[bound] !== undefined ? lim[bound] : "";
     }
     readLimits();
   }
