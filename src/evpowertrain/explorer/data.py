@@ -9,7 +9,6 @@ rows of `fronts.csv`, in the file's order.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from evpowertrain.errors import EvptError, invalid, kind_of, read_json
-from evpowertrain.explorer.tables import ends_with_line_break, numbers
+from evpowertrain.explorer.tables import ends_with_line_break, numbers, value
 from evpowertrain.optimisation.objectives import METRICS
 from evpowertrain.optimisation.study import Study, study_from_dict
 from evpowertrain.outputs import (
@@ -87,21 +86,27 @@ def read_study_results(out: Path) -> StudyResults:
     """The results folder `out` of `evpt optimise` / `evpt study paper`, whole: an `EvptError`
     naming what is missing or unreadable otherwise."""
     results = read_results(out)
-    check_whole(results)
-    pareto = results.pareto
-    fronts = []
-    for case in results.study.cases:
-        for topo in results.study.topologies:
-            rows = pareto[(pareto["case"] == case.name) & (pareto["topology"] == topo)]
-            fronts.append(Front(case.name, topo, rows.reset_index(drop=True)))
+    fronts = _fronts(results.pareto, results.study, results.study.topologies)
+    check_whole(results, fronts)
     return StudyResults(results, fronts)
+
+
+def _fronts(rows: pd.DataFrame, study: Study, topologies: list[str]) -> list[Front]:
+    """The rows of each case of `study` and each of `topologies`, as fronts (empty where
+    `rows` has none)."""
+    fronts = []
+    for case in study.cases:
+        for topo in topologies:
+            mine = rows[(rows["case"] == case.name) & (rows["topology"] == topo)]
+            fronts.append(Front(case.name, topo, mine.reset_index(drop=True)))
+    return fronts
 
 
 #: The columns of guidelines.csv the page reads.
 GUIDELINE_COLUMNS = ("case", "objectives", "kind", "measure", "best", "values")
 
 
-def check_whole(results: SavedResults) -> None:
+def check_whole(results: SavedResults, fronts: list[Front]) -> None:
     """An `EvptError` unless the saved results are whole: every table ends with its last line
     (a file cut off mid-write does not), fronts.csv has every column the page reads (each
     metric and each topology's design variables), a row for every case and topology that
@@ -116,21 +121,18 @@ def check_whole(results: SavedResults) -> None:
         need |= set(study.space(topo).names)
     _require(out, PARETO_FILE, results.pareto, need)
     _require(out, GUIDELINES_FILE, results.guidelines, set(GUIDELINE_COLUMNS))
-    pareto, history = results.pareto, results.history
-    for case in study.cases:
-        for topo in study.topologies:
-            run = f"case {case.name}, topology {topo}"
-            rows = (pareto["case"] == case.name) & (pareto["topology"] == topo)
-            if not rows.any() and f"{case.name} {topo}" not in results.no_feasible:
-                raise EvptError(
-                    f"results folder {out}: {PARETO_FILE} has no design of {run}, and "
-                    f"{NO_FEASIBLE_FILE} does not say that run found none: half-written?"
-                )
-            if not ((history["case"] == case.name) & (history["topology"] == topo)).any():
-                raise EvptError(
-                    f"results folder {out}: {HISTORY_FILE} has no generation of {run}: "
-                    "half-written?"
-                )
+    runs = set(zip(results.history["case"], results.history["topology"], strict=True))
+    for front in fronts:
+        run = f"case {front.case}, topology {front.topology}"
+        if front.rows.empty and f"{front.case} {front.topology}" not in results.no_feasible:
+            raise EvptError(
+                f"results folder {out}: {PARETO_FILE} has no design of {run}, and "
+                f"{NO_FEASIBLE_FILE} does not say that run found none: half-written?"
+            )
+        if (front.case, front.topology) not in runs:
+            raise EvptError(
+                f"results folder {out}: {HISTORY_FILE} has no generation of {run}: half-written?"
+            )
 
 
 def _require(out: Path, name: str, table: pd.DataFrame, columns: set[str]) -> None:
@@ -166,12 +168,7 @@ def read_sweep_results(out: Path) -> StudyResults:
     study = study.model_copy(update={"topologies": swept})
     history = pd.DataFrame(columns=["case", "topology", "generation", "hypervolume"])
     results = SavedResults(out, study, rows, history, {}, pd.DataFrame())
-    fronts = []
-    for case in study.cases:
-        for topo in swept:
-            mine = rows[(rows["case"] == case.name) & (rows["topology"] == topo)]
-            if len(mine):
-                fronts.append(Front(case.name, topo, mine.reset_index(drop=True)))
+    fronts = [f for f in _fronts(rows, study, swept) if len(f.rows)]
     return StudyResults(results, fronts, source="sweep")
 
 
@@ -205,12 +202,6 @@ def metric_info(study: Study) -> dict[str, dict]:
     return out
 
 
-def _number(value: object) -> float | None:
-    """A float for JSON, None where not finite."""
-    v = float(value)  # type: ignore[arg-type]
-    return v if math.isfinite(v) else None
-
-
 def front_columns(front: Front, metrics: dict[str, dict]) -> dict:
     """One front as arrays for the page: ids, metrics by short name, variables by column."""
     rows = front.rows
@@ -237,9 +228,9 @@ def case_study_points(study: Study, metrics: dict[str, dict]) -> dict[str, dict]
             "topology": str(row["topology"]),
             "feasible": bool(row["feasible"]),
             "reason": str(row.get("infeasible_reason", "") or ""),
-            "metrics": {n: _number(row[m["column"]]) for n, m in metrics.items()},
+            "metrics": {n: value(row[m["column"]]) for n, m in metrics.items()},
             "variables": {
-                c: _number(row[c]) for c, _, _ in VARIABLES if c in row and pd.notna(row[c])
+                c: value(row[c]) for c, _, _ in VARIABLES if c in row and pd.notna(row[c])
             },
         }
     return out

@@ -16,9 +16,9 @@ import numpy as np
 import pandas as pd
 
 from evpowertrain import engine
-from evpowertrain.evaluation import engine_inputs
+from evpowertrain.evaluation import J_PER_KWH, engine_inputs
 from evpowertrain.explorer.data import Front, StudyResults
-from evpowertrain.model.cycles import Cycle
+from evpowertrain.model.cycles import KMH_PER_MPS, Cycle
 from evpowertrain.model.design import DesignBatch, default_design
 from evpowertrain.model.motor_map import N_SPEED, N_TORQUE, RPM_PER_RAD_S, efficiency_from_loss
 from evpowertrain.model.topology import AxleDrive
@@ -38,7 +38,6 @@ ENERGY_TERMS = (
     # at rest where it began, as the packaged ones do), so that the terms add up to the cells'
     ("kinetic_j potential_j", "kinetic and potential energy (net)"),
 )
-_J_PER_KWH = 3.6e6
 MAP_NAMES = ("central", "in-wheel")  # engine map_id 0 and 1
 
 
@@ -115,7 +114,7 @@ def cycle_arrays(cycle: Cycle) -> dict:
         "name": cycle.name,
         "steps": int(v_mean.size),
         "time_s": float32_b64(cycle.time_s[:-1]),
-        "speed_kmh": float32_b64(v_mean * 3.6),
+        "speed_kmh": float32_b64(v_mean * KMH_PER_MPS),
         "distance_km": float(cycle.distance_km),
     }
 
@@ -127,7 +126,7 @@ def simulate_details(
     inputs = engine_inputs(vehicle, batch)
     v_mean, _, _, _ = cycle.steps()
     moving = v_mean > 0.1
-    per_100km = 100.0 / cycle.distance_km / _J_PER_KWH
+    per_100km = 100.0 / cycle.distance_km / J_PER_KWH
     out = {}
     for i, ident in enumerate(ids):
         raw, run = engine.trace_cycle(inputs, i, cycle)

@@ -6,6 +6,7 @@ works offline (plotly.js, the data, the figures and the page's script are all in
 
 from __future__ import annotations
 
+import html
 import json
 import re
 from importlib import resources
@@ -109,7 +110,7 @@ def render(payload: dict[str, Any], page: str = "explorer") -> str:
     scripts = ("common.js", f"{page}.js")
     script = "\n".join((assets / name).read_text(encoding="utf-8") for name in scripts)
     parts = {
-        "TITLE": _escape_html(payload["title"]),
+        "TITLE": html.escape(payload["title"], quote=False),
         "STYLE": (assets / "explorer.css").read_text(encoding="utf-8"),
         "PLOTLYJS": get_plotlyjs(),
         "BODY": (assets / f"{page}.html").read_text(encoding="utf-8"),
@@ -121,18 +122,15 @@ def render(payload: dict[str, Any], page: str = "explorer") -> str:
     return re.sub(r"\{\{([A-Z]+)\}\}", lambda m: parts[m.group(1)], shell)
 
 
-def _escape_html(text: str) -> str:
-    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
-
-
 def write_study_explorer(
     out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER_FRONT
 ) -> Path:
     """Write `out/explorer.html` from the results saved in `out` (atomically); returns its
     path. An `EvptError` if `out` holds no whole results."""
     folder = Path(out)
-    data = saved.read_study_results(folder) if saved.is_study_folder(folder) else None
-    if data is None:
+    if saved.is_study_folder(folder):
+        data = saved.read_study_results(folder)
+    else:
         data = saved.read_sweep_results(folder)
     page = render(study_payload(data, designs_per_front))
     return atomic.write_text(folder / EXPLORER_FILE, page)
