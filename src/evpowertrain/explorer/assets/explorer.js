@@ -44,14 +44,15 @@
   }
 
   // The first row with the least (the most, for range) value of the minimised metric among
-  // the feasible rows that pass the limits: the rule of reporting.optima.optimum_table.
-  function optimumOf(front) {
+  // the feasible rows that pass the limits (`ok[k]`, from `passes`): the rule of
+  // reporting.optima.optimum_table.
+  function optimumOf(front, ok) {
     const values = front.metrics[state.minimise];
     const maximise = DATA.metrics[state.minimise].maximise;
     let best = -1;
     let count = 0;
     for (let k = 0; k < values.length; k++) {
-      if (values[k] === null || !passes(front, k)) continue; // pandas' argmin skips NaN too
+      if (values[k] === null || !ok[k]) continue; // pandas' argmin skips NaN too
       count++;
       if (best < 0 || (maximise ? values[k] > values[best] : values[k] < values[best])) best = k;
     }
@@ -76,11 +77,13 @@
     const fronts = frontsOf(state.case);
     const picks = [];
     const counts = {};
+    const ok = {}; // topology -> does each row pass the limits (once, for every view)
     state.optima = {};
     for (const topo of Object.keys(DATA.topologies)) {
       const front = fronts[topo];
       if (!front) continue;
-      const { best, count } = optimumOf(front);
+      ok[topo] = front.ids.map((_, k) => passes(front, k));
+      const { best, count } = optimumOf(front, ok[topo]);
       state.optima[topo] = best;
       counts[topo] = count;
       if (best >= 0) picks.push([topo, best]);
@@ -95,7 +98,7 @@
         const sel = state.selection ? state.selection[topo] || new Set() : null;
         const c = new Array(front.ids.length);
         for (let k = 0; k < front.ids.length; k++) {
-          let col = passes(front, k) ? colour : FIG.grey;
+          let col = ok[topo][k] ? colour : FIG.grey;
           if (is3d && sel && !sel.has(k)) col = rgba(col, 0.1);
           c[k] = col;
         }
