@@ -5,12 +5,11 @@ whole results."""
 
 import base64
 import re
-import shutil
 
 import numpy as np
 import pandas as pd
 import pytest
-from explorer_pages import assert_self_contained, page_data
+from explorer_pages import assert_self_contained, copy_results, page_data
 
 from evpowertrain.cli import run
 from evpowertrain.errors import EvptError
@@ -137,7 +136,7 @@ def test_float32_arrays_go_through_base64_unchanged():
 
 def test_evpt_explore_writes_the_page_again(explorer_run, tmp_path, capsys):
     copy = tmp_path / "copy"
-    shutil.copytree(explorer_run, copy, ignore=shutil.ignore_patterns("*.png", "*.svg", "*.html"))
+    copy_results(explorer_run, copy)
     assert run(["explore", str(copy)]) == 0
     assert "explorer written" in capsys.readouterr().out
     # the same results give the same bytes (no date, no path in the page)
@@ -206,7 +205,7 @@ DAMAGE = {
 @pytest.mark.parametrize("damage", list(DAMAGE))
 def test_evpt_explore_refuses_half_written_results(explorer_run, tmp_path, capsys, damage):
     broken = tmp_path / "broken"
-    shutil.copytree(explorer_run, broken, ignore=shutil.ignore_patterns("*.png", "*.svg", "*.html"))
+    copy_results(explorer_run, broken)
     make, word = DAMAGE[damage]
     make(broken)
     assert run(["explore", str(broken)]) == 2

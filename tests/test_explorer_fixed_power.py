@@ -4,8 +4,6 @@ half-written folders, and the page in headless Chromium: the tables, every opera
 drawn, the topology and colour controls. A screenshot is written ($EVPT_SCREENSHOT_DIR to
 keep it)."""
 
-import shutil
-
 import pandas as pd
 import pytest
 from browser import (
@@ -14,7 +12,7 @@ from browser import (
     page_fixture,  # noqa: F401 (the fixture `page`)
     screenshot,
 )
-from explorer_pages import assert_self_contained, page_data
+from explorer_pages import assert_self_contained, copy_results, page_data
 
 from evpowertrain.cli import run
 from evpowertrain.explorer import EXPLORER_FILE
@@ -73,9 +71,7 @@ def test_the_page_holds_table5_and_every_operating_point(fixed_power_run, points
 
 
 def _copy(fixed_power_run, tmp_path):
-    copy = tmp_path / "copy"
-    shutil.copytree(fixed_power_run[0], copy, ignore=shutil.ignore_patterns("*.html"))
-    return copy
+    return copy_results(fixed_power_run[0], tmp_path / "copy")
 
 
 def test_evpt_explore_writes_the_page_again(fixed_power_run, tmp_path, capsys):

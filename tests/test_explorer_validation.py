@@ -6,7 +6,6 @@ Chromium: every point drawn, a clicked point's rows shown. A screenshot is writt
 
 import json
 import re
-import shutil
 
 import pandas as pd
 import pytest
@@ -17,7 +16,7 @@ from browser import (
     screenshot,
 )
 from epa_rows import packaged_rows, rows
-from explorer_pages import assert_self_contained, page_data
+from explorer_pages import assert_self_contained, copy_results, page_data
 
 from evpowertrain.cli import run
 from evpowertrain.explorer import EXPLORER_FILE, write_explorer
@@ -109,9 +108,7 @@ def test_the_infeasible_and_excluded_cars_are_listed_with_their_reasons(validati
 
 
 def _copy(validation_run, tmp_path):
-    copy = tmp_path / "copy"
-    shutil.copytree(validation_run[0], copy, ignore=shutil.ignore_patterns("*.html"))
-    return copy
+    return copy_results(validation_run[0], tmp_path / "copy")
 
 
 def test_evpt_explore_writes_the_page_again(validation_run, tmp_path, capsys):
