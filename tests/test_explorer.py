@@ -275,3 +275,13 @@ def test_evpt_explore_shows_a_folder_of_evpt_sweep_alone(tmp_path, capsys):
     capsys.readouterr()
     assert run(["explore", str(out)]) == 2
     assert "sweep_study.json missing" in capsys.readouterr().err
+
+
+def test_evpt_explore_refuses_a_folder_a_run_is_writing(explorer_run, tmp_path, capsys):
+    from evpowertrain.files import folder_lock
+
+    busy = copy_results(explorer_run, tmp_path / "busy")
+    with folder_lock(busy, "evpt optimise"):
+        assert run(["explore", str(busy)]) == 2
+    assert "is in use by evpt optimise" in capsys.readouterr().err
+    assert not (busy / EXPLORER_FILE).exists()

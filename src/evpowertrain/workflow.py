@@ -150,7 +150,7 @@ def _run_locked(
     )
     if on_stage:
         on_stage("explorer page")
-    files.append(write_explorer(out))
+    files.append(write_explorer(out, locked=True))  # the run holds the folder's lock
     result = StudyResult(out, fronts, history, files, infeasible=infeasible)
     result.seconds = time.perf_counter() - start
     return result

@@ -11,9 +11,11 @@
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 from evpowertrain.errors import EvptError, invalid
+from evpowertrain.files import folder_lock
 from evpowertrain.outputs import EXPLORER_FILE
 
 __all__ = ["DEFAULT_DESIGNS_PER_FRONT", "EXPLORER_FILE", "write_explorer"]
@@ -24,7 +26,9 @@ DEFAULT_DESIGNS_PER_FRONT = 10
 MAX_DESIGNS_PER_FRONT = 200
 
 
-def write_explorer(out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER_FRONT) -> Path:
+def write_explorer(
+    out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER_FRONT, *, locked: bool = False
+) -> Path:
     """Write `out/explorer.html` from the results saved in `out`; returns its path.
 
     `out` is the folder of `evpt optimise` or `evpt study paper` (study.json, fronts.csv,
@@ -33,7 +37,11 @@ def write_explorer(out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER
     optimiser's), of `evpt study validation` (results.csv, summary.csv) or of `evpt study
     fixed-power` (table5.csv, operating_points.csv, envelopes.csv); `designs_per_front` is for
     the first two kinds only.
-    Anything else, or half-written results, is an `EvptError` saying what is missing."""
+    Anything else, or half-written results, is an `EvptError` saying what is missing.
+
+    The folder is locked while the page is made (`files.folder_lock`, as `evpt report` does),
+    so that no run writes the results meanwhile; with `locked`, the caller holds the lock
+    already (a study's run, writing its page last)."""
     if (
         isinstance(designs_per_front, bool)
         or not isinstance(designs_per_front, int)
@@ -53,12 +61,21 @@ def write_explorer(out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER
         what = "a file, not a folder" if folder.exists() else "it does not exist"
         raise EvptError(f"results folder = '{folder}' is not allowed: {what}")
     if is_study_folder(folder) or is_sweep_folder(folder):
-        return write_study_explorer(folder, designs_per_front)
-    if is_validation_folder(folder):
-        return write_validation_explorer(folder)
-    if is_fixed_power_folder(folder):
-        return write_fixed_power_explorer(folder)
-    raise EvptError(
+        write = partial(write_study_explorer, folder, designs_per_front)
+    elif is_validation_folder(folder):
+        write = partial(write_validation_explorer, folder)
+    elif is_fixed_power_folder(folder):
+        write = partial(write_fixed_power_explorer, folder)
+    else:
+        raise _no_results(folder)
+    if locked:
+        return write()
+    with folder_lock(folder, "evpt explore"):
+        return write()
+
+
+def _no_results(folder: Path) -> EvptError:
+    return EvptError(
         f"results folder = '{folder}' is not allowed: it holds no results to explore "
         "(a folder written by evpt optimise or evpt study paper: study.json, fronts.csv, "
         "hypervolume.csv; by evpt sweep: sweep_front.csv, sweep_study.json; by evpt study "
