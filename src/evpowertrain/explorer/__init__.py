@@ -22,7 +22,7 @@ __all__ = ["DEFAULT_DESIGNS_PER_FRONT", "EXPLORER_FILE", "write_explorer"]
 
 #: Designs per front that get a cycle trace unless the caller says otherwise.
 DEFAULT_DESIGNS_PER_FRONT = 10
-#: The most designs per front whose traces a page may hold (each adds some 60 kB).
+#: The most designs per front whose traces a page may hold (each adds 50-67 kB).
 MAX_DESIGNS_PER_FRONT = 200
 
 
