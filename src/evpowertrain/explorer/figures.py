@@ -14,13 +14,14 @@ from typing import Any
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
+from evpowertrain.reporting.front_figures import OKABE_ITO
+from evpowertrain.reporting.map_figures import AXLE_COLOURS
+
 #: The three 2-D projections (x, y) and their element ids; the 3-D view is "view-3d".
 VIEWS_2D = (("accel", "energy"), ("energy", "cost"), ("accel", "cost"))
 GREY = "#bdbdbd"
 #: The case study's mark (matplotlib's "gold", as in reporting/front_figures.py).
 CASE_STUDY_COLOUR = "#FFD700"
-#: Colours of the detail traces: front axle, rear axle (as in the static map figures).
-AXLE_COLOURS = {"front": "#D55E00", "rear": "#0072B2"}
 _FONT = {"family": "DejaVu Sans, Arial, sans-serif", "size": 12}
 
 
@@ -247,7 +248,7 @@ def energy_template() -> dict[str, Any]:
     """The energy balance of a design beside the case study's, kWh/100 km per term."""
     fig = go.Figure(
         [
-            go.Bar(x=[], y=[], orientation="h", name="this design", marker={"color": "#0072B2"}),
+            go.Bar(x=[], y=[], orientation="h", name="this design", marker={"color": OKABE_ITO[0]}),
             go.Bar(x=[], y=[], orientation="h", name="case study", marker={"color": "#999999"}),
         ]
     )

@@ -20,8 +20,6 @@ from evpowertrain.reporting.front_figures import topology_style
 
 #: How a CSV of a results folder spells a boolean (pandas writes True/False).
 BOOLEANS = {"True": True, "true": True, "1": True, "False": False, "false": False, "0": False}
-#: Okabe-Ito, the colour-blind-safe palette of the figures; black last.
-OKABE_ITO = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#D55E00", "#56B4E9", "#F0E442", "#000000")
 #: matplotlib marker -> plotly symbol.
 PLOTLY_SYMBOL = {
     "o": "circle",

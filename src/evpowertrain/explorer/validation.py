@@ -21,7 +21,6 @@ from evpowertrain._version import __version__
 from evpowertrain.errors import EvptError, read_json
 from evpowertrain.explorer.page import render
 from evpowertrain.explorer.tables import (
-    OKABE_ITO,
     kind_present,
     read_table,
     records,
@@ -30,6 +29,7 @@ from evpowertrain.explorer.tables import (
 )
 from evpowertrain.fleet.parameters import read_parameters
 from evpowertrain.outputs import EXPLORER_FILE
+from evpowertrain.reporting.front_figures import OKABE_ITO
 from evpowertrain.studies.validation import CYCLES, RESULT_COLUMNS, by_make_table
 
 #: The files that make a folder a validation study's (a folder with one of them only is

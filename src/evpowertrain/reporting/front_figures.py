@@ -36,17 +36,19 @@ FILE_METADATA: dict[str, dict[str, str | None]] = {
     "svg": {"Date": None, "Creator": None},
 }
 
-#: Marker and colour of the paper's four topologies; other topologies take the next free pair.
-#: Colours: the Okabe-Ito palette, safe for colour-blind readers (Okabe & Ito (2008), "Color
-#: Universal Design"); red and green are not paired.
+#: The Okabe-Ito palette, safe for colour-blind readers (Okabe & Ito (2008), "Color Universal
+#: Design"): blue, orange, bluish green, reddish purple, vermillion, sky blue, yellow, black.
+OKABE_ITO = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#D55E00", "#56B4E9", "#F0E442", "#000000")
+#: Marker and colour of the paper's four topologies (the palette's first four: red and green
+#: are not paired); other topologies take the next free pair.
 TOPOLOGY_STYLE: dict[str, tuple[str, str]] = {
-    "SM-SA": ("o", "#0072B2"),  # blue
-    "DM-DA": ("s", "#E69F00"),  # orange
-    "IWM-SA": ("^", "#009E73"),  # bluish green
-    "IWM-DA": ("D", "#CC79A7"),  # reddish purple
+    "SM-SA": ("o", OKABE_ITO[0]),
+    "DM-DA": ("s", OKABE_ITO[1]),
+    "IWM-SA": ("^", OKABE_ITO[2]),
+    "IWM-DA": ("D", OKABE_ITO[3]),
 }
-#: The rest of the Okabe-Ito palette: vermillion, sky blue, yellow, black.
-_SPARE_STYLES = [("v", "#D55E00"), ("P", "#56B4E9"), ("X", "#F0E442"), ("*", "#000000")]
+#: The rest of the palette, with their markers.
+_SPARE_STYLES = list(zip(("v", "P", "X", "*"), OKABE_ITO[4:], strict=True))
 #: Which metric goes on the x axis of a pair (earlier = x): time and energy as in Figures 13-14.
 X_AXIS_ORDER = ("accel", "energy", "cost", "range", "mass")
 

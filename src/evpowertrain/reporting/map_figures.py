@@ -12,8 +12,11 @@ from matplotlib.figure import Figure
 
 from evpowertrain.model.motor_map import RPM_PER_RAD_S, MotorMap
 from evpowertrain.model.vehicle import Vehicle
-from evpowertrain.reporting.front_figures import save
+from evpowertrain.reporting.front_figures import OKABE_ITO, save
 
+#: Operating points of the front and the rear axle: Okabe-Ito vermillion and blue, a pair told
+#: apart by colour-blind readers too (the explorer's detail view uses them as well).
+AXLE_COLOURS = {"front": OKABE_ITO[4], "rear": OKABE_ITO[0]}
 EFFICIENCY_LEVELS = [0.70, 0.80, 0.85, 0.88, 0.90, 0.92, 0.94, 0.95, 0.96]
 
 
@@ -55,8 +58,8 @@ def draw_operating_points(vehicle: Vehicle, points: pd.DataFrame) -> Figure:
         )
         ax.plot(env_rpm, env_t, "k-", lw=1.2)
         ax.plot(env_rpm, -env_t, "k-", lw=1.2)
-        # Okabe-Ito vermillion and blue: a pair told apart by colour-blind readers too.
-        for axle, marker, colour in (("front", "o", "#D55E00"), ("rear", "x", "#0072B2")):
+        for axle, marker in (("front", "o"), ("rear", "x")):
+            colour = AXLE_COLOURS[axle]
             pts = sel[sel["axle"] == axle]
             if len(pts):
                 label = f"{axle}: {pts['machine_kw'].iloc[0]:g} kW {pts['drive'].iloc[0]}"
