@@ -264,7 +264,6 @@
   function showDetail(id) {
     const row = designRow(id);
     $("detail-id").textContent = id;
-    $("detail-id").dataset.id = id;
     const m = DATA.metrics;
     const lines = [["case", `${state.case}`], ["topology", row.topology],
       ["feasible", row.feasible ? "yes" : `no${row.reason ? ": " + row.reason : ""}`]];
