@@ -42,10 +42,9 @@ def page_contents(page_file: Path) -> dict:
     import plotly
     from plotly.offline import get_plotlyjs
 
-    text = page_file.read_text(encoding="utf-8")
-    start = text.index('<script id="evpt-data" type="application/json">')
-    body = text[text.index(">", start) + 1 : text.index("</script>", start)]
-    data = json.loads(body.replace("<\\/", "</"))
+    from evpowertrain.explorer.page import page_data
+
+    data = page_data(page_file)
     fronts = [f for case in data.get("fronts", {}).values() for f in case.values()]
     return {
         "plotly": plotly.__version__,

@@ -3,18 +3,17 @@ checks that it is self-contained, and a results folder copied to damage or write
 
 from __future__ import annotations
 
-import json
-import re
 import shutil
 from pathlib import Path
+
+from evpowertrain.explorer.page import DATA_TAG
+from evpowertrain.explorer.page import page_data as read_page_data
 
 
 def page_data(path: Path) -> dict:
     """The JSON data embedded in an explorer page (`<script id="evpt-data">`)."""
-    text = path.read_text(encoding="utf-8")
-    found = re.search(r'<script id="evpt-data" type="application/json">(.*?)</script>', text, re.S)
-    assert found, "no data in the page"
-    return json.loads(found.group(1).replace("<\\/", "</"))
+    assert DATA_TAG in path.read_text(encoding="utf-8"), "no data in the page"
+    return read_page_data(path)
 
 
 def assert_self_contained(page: str) -> None:

@@ -122,6 +122,18 @@ def render(payload: dict[str, Any], page: str = "explorer") -> str:
     return re.sub(r"\{\{([A-Z]+)\}\}", lambda m: parts[m.group(1)], shell)
 
 
+#: Where a page holds its data (see `render`).
+DATA_TAG = '<script id="evpt-data" type="application/json">'
+
+
+def page_data(path: str | Path) -> dict[str, Any]:
+    """The data an explorer page holds (the JSON of its `<script id="evpt-data">`), read back
+    from the page's file."""
+    text = Path(path).read_text(encoding="utf-8")
+    start = text.index(DATA_TAG) + len(DATA_TAG)
+    return json.loads(text[start : text.index("</script>", start)].replace("<\\/", "</"))
+
+
 def write_study_explorer(
     out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER_FRONT
 ) -> Path:
