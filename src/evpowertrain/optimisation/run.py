@@ -11,24 +11,21 @@ Pareto sets only, so the report and figures can be made again from the saved CSV
 
 from __future__ import annotations
 
-import hashlib
-import json
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from evpowertrain.errors import EvptError
 from evpowertrain.evaluation import evaluate
-from evpowertrain.model.motor_map import MotorMap
 from evpowertrain.model.topology import topology as find_topology
 from evpowertrain.model.vehicle import Vehicle
 from evpowertrain.optimisation import checkpoint as saved
 from evpowertrain.optimisation.design_space import DesignSpace
+from evpowertrain.optimisation.fingerprint import fingerprint  # re-exported: run.fingerprint
 from evpowertrain.optimisation.lockstep import run_together
 from evpowertrain.optimisation.nsga2 import Progress, Result, Run, check_checkpoint
 from evpowertrain.optimisation.objectives import METRICS, metric
@@ -86,62 +83,6 @@ def front_table(study: Study, case: Case, space: DesignSpace, x: np.ndarray) -> 
         table["cells"] = np.round(space.column(x, "cells")).astype(np.int64)
     table["on_bound"] = space.on_bound(x)
     return table[lead + [c for c in table.columns if c not in lead]]
-
-
-def fingerprint(study: Study, case: Case, topo: str) -> str:
-    """A digest of everything that shapes one optimisation run (for checkpoint matching): the
-    study's settings (objectives, constraints, cycles by name, bounds, battery kind, algorithm
-    but its checkpoint interval, seed, hypervolume scale, every case), the vehicle's contents
-    and its machine maps' contents as the engine reads them (a derived in-wheel map included;
-    not the paths of their files), each cycle's trace under its role, the case, the topology,
-    and the versions of evpowertrain and of the libraries whose code computes the run: pymoo
-    (the algorithm's operators), numpy (the random generator's draws) and numba (the compiled
-    engine)."""
-    import numba
-    import pymoo
-
-    from evpowertrain._version import __version__
-
-    vehicle = study.vehicle_for(case)
-    # How often a run checkpoints does not change what it computes: a checkpoint of a run with
-    # one interval resumes under another (its generation is one the run passes through).
-    leave_out = ("output", "description", "base_dir", "optima", "sweep")
-    exclude: dict[str, Any] = {**dict.fromkeys(leave_out, True), "algorithm": {"checkpoint_every"}}
-    data = study.model_dump(exclude=exclude)
-    data["vehicle"] = vehicle.model_dump(
-        exclude={
-            "base_dir": True,
-            "sources": True,
-            "machine": {"map_file"},
-            "in_wheel_machine": {"map_file"},
-        }
-    )
-    data["case"] = case.model_dump()
-    data["topology"] = topo
-    data["version"] = __version__
-    data["libraries"] = {"pymoo": pymoo.__version__, "numpy": np.__version__}
-    data["libraries"]["numba"] = numba.__version__
-    digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
-    for role, cycle in study.cycles.items():
-        _digest_arrays(digest, role, cycle.time_s, cycle.speed_mps, cycle.grade)
-    for role, motor_map in (("central", vehicle.central_map), ("in-wheel", vehicle.in_wheel_map)):
-        _digest_map(digest, role, motor_map)
-    return digest.hexdigest()[:16]
-
-
-def _digest_map(digest, role: str, motor_map: MotorMap) -> None:
-    """Add what the engine reads of a map to `digest` (its name and source text do not count)."""
-    scalars = (motor_map.rated_power_kw, motor_map.peak_torque_nm, motor_map.max_speed_rad_s)
-    grids = (motor_map.loss, motor_map.envelope_motoring, motor_map.envelope_generating)
-    _digest_arrays(digest, role, np.array(scalars), *grids)
-
-
-def _digest_arrays(digest, label: str, *arrays: np.ndarray) -> None:
-    """Add `label` and each array with its shape to `digest`, so that no two different lists
-    of arrays (say, samples moved from one cycle's end to the next one's start) digest alike."""
-    digest.update(json.dumps([label, [np.shape(a) for a in arrays]]).encode())
-    for a in arrays:
-        digest.update(np.ascontiguousarray(a, dtype=float).tobytes())
 
 
 def checkpoint_path(out: Path, case: Case, topo: str) -> Path:
