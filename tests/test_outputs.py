@@ -19,6 +19,7 @@ import pytest
 
 from evpowertrain import files
 from evpowertrain.cli import run
+from evpowertrain.folders import MANIFEST_FILE
 
 TINY = """
 name = "tiny-out"
@@ -47,10 +48,12 @@ def _evpt(*args, **kwargs) -> subprocess.Popen:
 
 
 def _outputs(folder: Path) -> dict[str, bytes]:
-    """Every output file in `folder` by name (not the checkpoints, the lock or temporaries)."""
+    """Every output file in `folder` by name (not the checkpoints, the lock, the manifest or
+    temporaries)."""
     found = {}
     for path in folder.iterdir():
-        if path.is_file() and path.name != files.LOCK_FILE and not path.name.endswith(".tmp"):
+        own = path.name in (files.LOCK_FILE, MANIFEST_FILE)
+        if path.is_file() and not own and not path.name.endswith(".tmp"):
             found[path.name] = path.read_bytes()
     return found
 
@@ -146,6 +149,7 @@ def test_a_full_disk_during_sweep_is_one_line_naming_the_file(finished, tmp_path
     assert (out / "sweep_front.csv").read_bytes() == before
     assert sorted(p.name for p in out.iterdir()) == [
         files.LOCK_FILE,
+        MANIFEST_FILE,
         "sweep_front.csv",
         "sweep_study.json",
     ]
@@ -166,7 +170,8 @@ def test_a_second_run_into_a_folder_in_use_is_refused(finished, tmp_path, capsys
     assert run(["optimise", str(study), "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert re.fullmatch(
-        rf"error: {out} is in use by evpt \(pid {first.pid}\) since \d{{4}}-\d\d-\d\d "
+        rf"error: {out} is in use by evpt optimise {re.escape(str(study))} \(pid {first.pid}\) "
+        r"since \d{4}-\d\d-\d\d "
         r"\d\d:\d\d:\d\d\S*; wait for it or choose another --out\n",
         err,
     ), err
@@ -204,10 +209,13 @@ def test_a_rerun_into_a_finished_folder_is_refused(finished, tmp_path, capsys):
         == 2
     )
     assert "--resume and --overwrite do not go together" in capsys.readouterr().err
-    (out / "fronts.csv").unlink()  # killed before its outputs: only checkpoints
+    # killed before its outputs: its manifest says it is still running
+    manifest = out / MANIFEST_FILE
+    manifest.write_text(manifest.read_text().replace('"finished"', '"running"'))
+    (out / "fronts.csv").unlink()
     assert run(["optimise", str(finished / "tiny.toml"), "--out", str(out)]) == 2
     assert capsys.readouterr().err == (
-        f"error: {out} holds the checkpoints of an unfinished run; "
+        f"error: {out} holds an unfinished (stopped) run of study 'tiny-out'; "
         "use --resume to continue it or --overwrite to start again\n"
     )
     del before["fronts.csv"]
@@ -215,9 +223,18 @@ def test_a_rerun_into_a_finished_folder_is_refused(finished, tmp_path, capsys):
 
 
 def test_overwrite_starts_clean(finished, tmp_path):
+    """--overwrite removes the earlier run's checkpoints and the outputs it does not write
+    again (the manifest lists them), and nothing else: a user's file in the folder stays."""
     out = _copy(finished, tmp_path)
-    stale = out / "checkpoints" / "stale__SM-SA.pkl"
+    stale = out / "checkpoints" / "stale__SM-SA.ckpt"
     stale.write_bytes(b"an earlier run's")
+    old_table = out / "an_old_optimum.csv"
+    old_table.write_text("an earlier run's optimum table")
+    manifest = json.loads((out / MANIFEST_FILE).read_text())
+    manifest["files"] += ["checkpoints/stale__SM-SA.ckpt", "an_old_optimum.csv"]
+    (out / MANIFEST_FILE).write_text(json.dumps(manifest))
+    mine = out / "checkpoints" / "notes.txt"
+    mine.write_text("a user's")
     assert (
         run(
             [
@@ -232,7 +249,8 @@ def test_overwrite_starts_clean(finished, tmp_path):
         )
         == 0
     )
-    assert not stale.exists()
+    assert not stale.exists() and not old_table.exists()
+    assert mine.read_text() == "a user's"
     assert json.loads((out / "study.json").read_text())["seed"] == 4
     assert (out / "fronts.csv").read_bytes() != (finished / "old" / "fronts.csv").read_bytes()
 

@@ -40,6 +40,14 @@ app.add_typer(map_app, name="map")
 console = Console()
 
 
+#: The help of every --overwrite option (folders.claim).
+REPLACE_HELP = (
+    "replace the results in the output folder: the files evpowertrain wrote there (its "
+    "evpt-manifest.json lists them) are removed first, never through a link; every other "
+    "file is kept, and one that a new output would replace stops the run"
+)
+
+
 def _literal(value: object) -> Text:
     """User text (a path, a name, a message) as it is: no rich markup, emoji or highlighting."""
     return Text(str(value))
@@ -130,16 +138,14 @@ def fixed_power_command(
         "results/fixed-power"
     ),
     vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="vehicle TOML")] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=REPLACE_HELP)] = False,
 ) -> None:
     """The paper's fixed 80 kW comparison of the four topologies (Tables 4 and 5)."""
-    from evpowertrain.explorer import write_explorer
-    from evpowertrain.studies import fixed_power
+    from evpowertrain.workflow import run_fixed_power
 
     vehicle = load_vehicle(vehicle_file)
     with _stage_spinner() as on_stage:
-        result = fixed_power.run(vehicle, out, on_stage)
-        on_stage("writing the explorer page")
-        page = write_explorer(out)
+        result, page = run_fixed_power(vehicle, out, overwrite=overwrite, progress=on_stage)
     console.print(Markdown(result.summary))
     console.print(_literal("written: " + ", ".join(str(f) for f in [*result.files, page])))
 
@@ -171,14 +177,14 @@ def validation_command(
         float,
         typer.Option(help="regeneration fades out below this road speed (0: none)"),
     ] = 0.0,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=REPLACE_HELP)] = False,
 ) -> None:
     """Validate against EPA dynamometer tests: simulated and measured wall energy of every
     car, city and highway, after fitting three fleet-wide parameters (docs/validation.md)."""
-    from evpowertrain.explorer import write_explorer
     from evpowertrain.fleet.epa import read_test_car_list
     from evpowertrain.fleet.parameters import read_parameters
     from evpowertrain.fleet.test_car import BuildRules
-    from evpowertrain.studies import validation
+    from evpowertrain.workflow import run_validation
 
     if top_speed_kmh is not None and not (
         math.isfinite(top_speed_kmh) and 20 < top_speed_kmh < 600
@@ -194,9 +200,9 @@ def validation_command(
     cars = read_test_car_list(vehicles)  # bad input fails here, before the spinner shows
     fixed = (*read_parameters(parameters), str(parameters)) if parameters else None
     with _stage_spinner() as on_stage:
-        result = validation.run(out, cars, fixed, rules, progress=on_stage)
-        on_stage("writing the explorer page")
-        page = write_explorer(out)
+        result, page = run_validation(
+            out, cars, fixed, rules, overwrite=overwrite, progress=on_stage
+        )
     table = Table("test", "configurations", "MAE %", "bias %", "worst %", "worst case")
     for row in result.summary.itertuples(index=False):
         table.add_row(
@@ -257,18 +263,15 @@ ResumeOption = Annotated[
     bool,
     typer.Option(
         "--resume",
-        help="carry on from the checkpoints in the output folder. Without --resume or "
-        "--overwrite, a folder holding a finished run (study.json, fronts.csv and "
-        "hypervolume.csv) or an unfinished run's checkpoints is refused",
+        help="carry on from the checkpoints of the run in the output folder (a folder with no "
+        "run starts a fresh one, and says so). Without --resume or --overwrite, a folder "
+        "holding a finished or unfinished run, another command's results or files "
+        "evpowertrain did not write is refused",
     ),
 ]
 OverwriteOption = Annotated[
     bool,
-    typer.Option(
-        "--overwrite",
-        help="start clean in an output folder holding an earlier run: its checkpoints are "
-        "removed first, its outputs stay until the new ones replace them",
-    ),
+    typer.Option("--overwrite", help=REPLACE_HELP),
 ]
 
 #: The --compare option of the commands that write a report.
@@ -285,7 +288,12 @@ CompareOption = Annotated[
 
 
 def _run_study(
-    study, out: Path | None, resume: bool, compare: Path | None = None, overwrite: bool = False
+    study,
+    out: Path | None,
+    resume: bool,
+    compare: Path | None = None,
+    overwrite: bool = False,
+    command: str = "",
 ) -> None:
     from evpowertrain.workflow import run_study
 
@@ -321,8 +329,10 @@ def _run_study(
             overwrite=overwrite,
             on_generation=on_generation,
             on_stage=on_stage,
+            on_notice=lambda message: console.print(_literal(message)),
             compare=compare,
             processes=_engine_threads(),
+            command=command,
         )
     for key, message in result.infeasible.items():
         console.print(Text.assemble((str(key), "bold red"), f": {message}"))
@@ -349,7 +359,7 @@ def optimise(
     from evpowertrain.optimisation.study import load_study
 
     study = load_study(study_file).with_algorithm(population, generations, seed)
-    _run_study(study, out, resume, compare, overwrite)
+    _run_study(study, out, resume, compare, overwrite, f"evpt optimise {study_file}")
 
 
 @study_app.command("paper")
@@ -365,7 +375,7 @@ def paper_command(
     Tables 6-7, Figures 13-17 and the check of its conclusions (packaged paper.toml)."""
     from evpowertrain.optimisation.study import load_study
 
-    _run_study(load_study("paper"), out, resume, compare, overwrite)
+    _run_study(load_study("paper"), out, resume, compare, overwrite, "evpt study paper")
 
 
 @app.command("sweep")
@@ -386,10 +396,13 @@ def sweep_command(
     out: Annotated[
         Path | None, typer.Option(help="output folder (default: the study's)", parser=_out_path)
     ] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=REPLACE_HELP)] = False,
 ) -> None:
     """Full-factorial grid over one topology's design space: its non-dominated feasible
     designs to DIR/sweep_front.csv (the columns of fronts.csv), compared with DIR/fronts.csv
-    when that holds the same case and topology."""
+    when that holds the same case and topology of the same problem. A sweep adds to a folder
+    of sweeps or of an optimisation run of the same study and problems; any other folder that
+    is not empty is refused unless --overwrite."""
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -417,7 +430,10 @@ def sweep_command(
     ) as progress:
         task = progress.add_task(plan.label, total=None)
         outcome = sweep_study(
-            plan, on_batch=lambda done, total: progress.update(task, completed=done, total=total)
+            plan,
+            on_batch=lambda done, total: progress.update(task, completed=done, total=total),
+            overwrite=overwrite,
+            on_notice=lambda message: console.print(_literal(message)),
         )
     result = outcome.result
     console.print(
@@ -483,11 +499,11 @@ def explore_command(
 ) -> None:
     """Write RESULTS/explorer.html: an interactive page of the results (a study's fronts,
     limits, optima and each design's cycle trace), which opens offline in any browser."""
-    from evpowertrain.explorer import write_explorer
+    from evpowertrain.workflow import explore
 
     with _stage_spinner() as on_stage:
         on_stage("simulating the detail traces and writing the page")
-        path = write_explorer(results, designs_per_front)
+        path = explore(results, designs_per_front)
     size = path.stat().st_size / 1e6
     console.print(_literal(f"explorer written: {path} ({size:.1f} MB); open it in a browser"))
 
@@ -526,6 +542,9 @@ def map_fit_command(
         Path | None,
         typer.Option(help="folder for fit.md, residuals.csv and fit_contours.png/.svg"),
     ] = None,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="replace the fit report in the --report folder")
+    ] = False,
 ) -> None:
     from evpowertrain.model.loss_model import COEFFICIENTS
     from evpowertrain.workflow import fit_map
@@ -535,7 +554,9 @@ def map_fit_command(
         + (["--report", str(report)] if report is not None else [])
     )
     with _stage_spinner() as on_stage:
-        done = fit_map(spec_file, out, report, command=command, on_stage=on_stage)
+        done = fit_map(
+            spec_file, out, report, command=command, on_stage=on_stage, overwrite=overwrite
+        )
     result = done.result
     table = Table("coefficient", "value", "meaning", title=_literal(result.spec.name))
     for name, value in result.model.coefficients.as_dict().items():

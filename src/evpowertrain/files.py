@@ -15,11 +15,12 @@ too large").
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import datetime
 import os
 import re
 import secrets
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -34,6 +35,28 @@ LOCK_FILE = ".evpt.lock"
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
 # Temporary files are named ".<target name>.<8 hex digits>.tmp".
 _TEMPORARY = re.compile(r"^\..+\.[0-9a-f]{8}\.tmp$")
+#: The output folder a command has claimed in this context (`guarded_writes`): its absolute
+#: path and the guard each write under it passes first (`folders.Claim.admit`).
+_CLAIMED: contextvars.ContextVar[tuple[str, Callable[[Path], None]] | None] = (
+    contextvars.ContextVar("evpowertrain_claimed_folder", default=None)
+)
+
+
+def is_temporary(name: str) -> bool:
+    """Is `name` that of a temporary file `atomic_path` makes?"""
+    return bool(_TEMPORARY.match(name))
+
+
+@contextlib.contextmanager
+def guarded_writes(folder: str | Path, guard: Callable[[Path], None]) -> Iterator[None]:
+    """While the block runs, every file written here (any of this module's writers) first
+    passes `guard(target)`, which raises to refuse it; `folder_lock` of `folder`, which the
+    caller holds, passes at once (a claimed folder's own steps lock it again)."""
+    token = _CLAIMED.set((os.path.abspath(folder), guard))
+    try:
+        yield
+    finally:
+        _CLAIMED.reset(token)
 
 
 def write_error(path: str | Path, exc: OSError) -> EvptError:
@@ -58,6 +81,9 @@ def _atomic(path: str | Path) -> Iterator[tuple[int, Path]]:
     without error, the file is fsynced and renamed to `path`. On any error the temporary file
     is removed, `path` is left as it was, and an OSError becomes `write_error`."""
     target = Path(path)
+    claimed = _CLAIMED.get()
+    if claimed is not None:
+        claimed[1](target)  # the claimed folder's guard: may refuse the write
     try:
         fd, tmp = _create_temporary(target)
     except OSError as exc:
@@ -123,7 +149,9 @@ def write_csv(path: str | Path, table: pd.DataFrame, **to_csv) -> Path:
 def remove_temporaries(folder: str | Path) -> list[Path]:
     """Remove the temporary files a killed writer left in `folder` (only names of the form
     `atomic_path` gives); call it while holding the folder's lock. Returns what was removed."""
-    removed = []
+    removed: list[Path] = []
+    if Path(folder).is_symlink():  # never through a link
+        return removed
     with contextlib.suppress(FileNotFoundError, NotADirectoryError):
         for entry in os.scandir(folder):
             if _TEMPORARY.match(entry.name) and entry.is_file(follow_symlinks=False):
@@ -140,6 +168,12 @@ def output_folder(path: str | Path, field: str = "out") -> Path:
         raise invalid(field, path, "a folder path, not an empty one")
     out = Path(path)
     for folder in (out, *out.parents):
+        if folder.is_symlink() and not folder.exists():
+            what = "it is" if folder == out else f"{folder} is"
+            raise EvptError(  # the whole path, which `invalid` would shorten
+                f"{field} = '{out}' is not allowed: a folder ({what} a symbolic link to "
+                f"{os.readlink(folder)}, which does not exist; remove the link or make its folder)"
+            )
         if folder.exists() and not folder.is_dir():
             what = "this is a file" if folder == out else f"{folder} is a file"
             raise EvptError(f"{field} = '{out}' is not allowed: a folder ({what})")  # whole path
@@ -157,6 +191,10 @@ def folder_lock(folder: str | Path, command: str = "evpt") -> Iterator[Path]:
 
     folder = Path(folder)
     path = folder / LOCK_FILE
+    claimed = _CLAIMED.get()
+    if claimed is not None and claimed[0] == os.path.abspath(folder):
+        yield path  # the command that claimed the folder holds its lock already
+        return
     try:
         folder.mkdir(parents=True, exist_ok=True)
         fd = os.open(path, os.O_RDWR | os.O_CREAT | _NOFOLLOW, 0o666)

@@ -4,6 +4,7 @@ packaged paper study); or write the report again from saved results."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from collections.abc import Callable
@@ -15,12 +16,15 @@ import pandas as pd
 from evpowertrain import files as atomic
 from evpowertrain import results
 from evpowertrain.errors import EvptError, invalid
-from evpowertrain.explorer import write_explorer
+from evpowertrain.explorer import DEFAULT_DESIGNS_PER_FRONT, write_explorer
 from evpowertrain.files import output_folder
+from evpowertrain.folders import Claim, claim
 from evpowertrain.machine_fit.fit import FitResult
 from evpowertrain.model.topology import topology as find_topology
+from evpowertrain.optimisation.fingerprint import problem_fingerprint
 from evpowertrain.optimisation.nsga2 import Progress
 from evpowertrain.optimisation.run import (
+    checkpoint_path,
     hv_scale,
     objective_matrix,
     run_optimisations,
@@ -29,7 +33,7 @@ from evpowertrain.optimisation.run import (
 )
 from evpowertrain.optimisation.study import Case, Study
 from evpowertrain.optimisation.sweep import SweepResult, compare, grid_axes, grid_size
-from evpowertrain.outputs import SWEEP_STUDY_FILE
+from evpowertrain.outputs import CHECKPOINT_FOLDER, EXPLORER_FILE, REPORT_FILE, SWEEP_STUDY_FILE
 from evpowertrain.reporting.comparison import BaseRun, comparable
 from evpowertrain.reporting.report import write_report
 from evpowertrain.results import read_run
@@ -58,8 +62,10 @@ def run_study(
     overwrite: bool = False,
     on_generation: Callable[[str, str, Progress], None] | None = None,
     on_stage: Callable[[str], None] | None = None,
+    on_notice: Callable[[str], None] | None = None,
     compare: str | Path | None = None,
     processes: int = 1,
+    command: str = "",
 ) -> StudyResult:
     """Run `study` and write its results under `out` (default: the study's output folder);
     with `compare`, the results folder of another run, the report sets this run beside it.
@@ -67,11 +73,15 @@ def run_study(
     results; a script that calls this must then guard its top level with
     `if __name__ == "__main__":`, as spawned processes import it again).
 
-    The folder is locked for the run (`files.folder_lock`). Without `resume` or `overwrite`, a
-    folder holding a finished run (`finished_run`) or the checkpoints of an unfinished one is
-    refused; `overwrite` removes the old checkpoints first and starts clean. The outputs are
-    written only once the optimisations and sweeps are done, each atomically: a run that fails
-    or is killed leaves every earlier output whole (the old file or the new one)."""
+    The folder is claimed for the run (`folders.claim`: locked, and every file recorded in its
+    manifest before it is written). Without `resume` or `overwrite`, a folder holding a
+    finished or unfinished run, another command's results or files evpowertrain did not write
+    is refused; `overwrite` removes the earlier run's outputs first (only what its manifest
+    lists; a user's files stay) and starts clean; `resume` with nothing to resume starts a
+    fresh run and says so (`on_notice`). The outputs are written only once the optimisations
+    and sweeps are done, each atomically: a run that fails or is killed leaves every earlier
+    output whole (the old file or the new one). `command` is the command line the manifest
+    records (default: the study's name)."""
     start = time.perf_counter()
     extension = report_extension(study)  # an unknown report_reference fails before any work
     out = output_folder(study.output if out is None else out, field="--out")
@@ -85,20 +95,52 @@ def run_study(
                 "run's output folder, which the run writes over"
             )
         base = base_run(study, compare)
-    with atomic.folder_lock(out):
-        atomic.remove_temporaries(out / CHECKPOINTS)
-        if overwrite:
-            remove_checkpoints(out)
-        elif not resume:
-            refuse_earlier_run(study, out)
+    mode = "overwrite" if overwrite else "resume" if resume else "fresh"
+    checkpoints = [
+        Path(CHECKPOINT_FOLDER) / checkpoint_path(Path(), c, t).name
+        for c in study.cases
+        for t in study.topologies
+    ]
+    expect = [p.as_posix() for p in checkpoints] + _study_outputs(study)
+    with claim(
+        out,
+        "study",
+        mode=mode,
+        name=study.name,
+        command=command or "evpt optimise",
+        expect=expect,
+        scratch=[CHECKPOINT_FOLDER],
+        can_resume=True,
+    ) as folder:
+        atomic.remove_temporaries(out / CHECKPOINT_FOLDER)
+        if resume and not folder.resumed and on_notice:
+            on_notice(f"{out} holds no run to resume: starting a fresh run")
+        folder.expect(expect[: len(checkpoints)])  # written by worker processes, unguarded
         return _run_locked(
-            study, out, start, resume, on_generation, on_stage, extension, base, processes
+            study, folder, start, resume, on_generation, on_stage, extension, base, processes
         )
+
+
+def _study_outputs(study: Study) -> list[str]:
+    """The files every run of `study` writes (its figures aside), checked before it starts."""
+    names = [
+        results.STUDY_FILE,
+        results.PARETO_FILE,
+        results.HISTORY_FILE,
+        results.NO_FEASIBLE_FILE,
+        results.GUIDELINES_FILE,
+        REPORT_FILE,
+        EXPLORER_FILE,
+        *(f"{o.name}.csv" for o in study.optima),
+    ]
+    if study.sweep.topologies:
+        names += [results.SWEEP_PARETO_FILE, results.SWEEP_CHECK_FILE]
+    return names
 
 
 def _run_locked(
     study: Study,
-    out: Path,
+    folder: Claim,
     start: float,
     resume: bool,
     on_generation: Callable[[str, str, Progress], None] | None,
@@ -107,8 +149,9 @@ def _run_locked(
     base: BaseRun | None,
     processes: int,
 ) -> StudyResult:
-    """The work of `run_study` in its locked folder `out`: every computation first, then the
+    """The work of `run_study` in its claimed `folder`: every computation first, then the
     outputs."""
+    out = folder.root
     fronts, history, infeasible = run_optimisations(
         study, out, resume=resume, on_generation=on_generation, processes=processes
     )
@@ -136,6 +179,9 @@ def _run_locked(
             atomic.write_csv(out / results.SWEEP_CHECK_FILE, check, float_format="%.6g"),
         ]
     atomic.write_text(out / results.NO_FEASIBLE_FILE, json.dumps(infeasible, indent=2))
+    folder.record_problems("fronts", problem_fingerprints(study, study.topologies))
+    if sweep_fronts is not None:
+        folder.record_problems("sweep", problem_fingerprints(study, study.sweep.topologies))
     seconds = time.perf_counter() - start
     files += write_report(
         out,
@@ -156,59 +202,16 @@ def _run_locked(
     return result
 
 
-#: The folder of a run's checkpoints, inside its output folder.
-CHECKPOINTS = "checkpoints"
-
-#: What makes a folder hold a finished run: the files a run writes together once its
-#: optimisations are done (the report can be made again from them with `evpt report`).
-FINISHED_FILES = results.REQUIRED_FILES
-
-
-def finished_run(out: Path) -> str | None:
-    """The name of the study whose finished run `out` holds (study.json, fronts.csv and
-    hypervolume.csv all present; "?" if study.json cannot be read), else None."""
-    if not all((out / name).is_file() for name in FINISHED_FILES):
-        return None
-    try:
-        name = json.loads((out / results.STUDY_FILE).read_text(encoding="utf-8"))["name"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return "?"
-    return str(name)
-
-
-def _checkpoint_files(out: Path) -> list[Path]:
-    """Every file (or link) in `out`'s checkpoints folder: ours (`*.ckpt`), a killed write's
-    temporary file, or anything else, which --resume would refuse and --overwrite removes."""
-    folder = out / CHECKPOINTS
-    if not folder.is_dir():
-        return []
-    return sorted(p for p in folder.iterdir() if p.is_symlink() or p.is_file())
-
-
-def refuse_earlier_run(study: Study, out: Path) -> None:
-    """An error if `out` holds a finished run or the checkpoints of an unfinished one, which a
-    fresh run (neither --resume nor --overwrite) would replace."""
-    name = finished_run(out)
-    if name is not None:
-        raise EvptError(
-            f"{out} holds a finished run of study '{name}'; "
-            "use --resume to continue it or --overwrite to replace it"
-        )
-    if _checkpoint_files(out):
-        raise EvptError(
-            f"{out} holds the checkpoints of an unfinished run; "
-            "use --resume to continue it or --overwrite to start again"
-        )
-
-
-def remove_checkpoints(out: Path) -> None:
-    """Remove the checkpoints of an earlier run in `out` (for --overwrite); its outputs stay
-    until the new run replaces them."""
-    for path in _checkpoint_files(out):
-        try:
-            path.unlink(missing_ok=True)
-        except OSError as exc:
-            raise EvptError(f"cannot remove {path}: {exc.strerror or exc}") from None
+def problem_fingerprints(
+    study: Study, topologies: list[str], cases: list[str] | None = None
+) -> dict[str, str]:
+    """The problem fingerprint of each "case topology" of `study` (`cases` default: all)."""
+    chosen = [study.case(c) for c in cases] if cases is not None else study.cases
+    return {
+        f"{case.name} {topo}": problem_fingerprint(study, case, topo)
+        for case in chosen
+        for topo in topologies
+    }
 
 
 def report_from(out: str | Path, compare: str | Path | None = None) -> list[Path]:
@@ -217,7 +220,8 @@ def report_from(out: str | Path, compare: str | Path | None = None) -> list[Path
     run = read_run(out)
     extension = report_extension(run.study)
     base = base_run(run.study, compare) if compare is not None else None
-    with atomic.folder_lock(run.out):  # not while a run writes into the same folder
+    # not while a run writes into the same folder; replaces the report's own files only
+    with claim(run.out, "study", mode="add", command="evpt report"):
         return write_report(
             run.out,
             run.study,
@@ -256,10 +260,13 @@ def fit_map(
     *,
     command: str = "",
     on_stage: Callable[[str], None] | None = None,
+    overwrite: bool = False,
 ) -> MapFit:
     """Fit the loss model of the spec in `spec_file` to its data, write the fitted map to `out`
-    (JSON) and, with `report`, the fit report into that folder. `command` is printed in the
-    report (default: `evpt map fit SPEC --out OUT --report REPORT`)."""
+    (JSON) and, with `report`, the fit report into that folder (claimed as a run's folder is:
+    a folder holding an earlier report is refused unless `overwrite`, which replaces it).
+    `command` is printed in the report (default: `evpt map fit SPEC --out OUT --report
+    REPORT`)."""
     from evpowertrain.machine_fit.data import read_fit_data
     from evpowertrain.machine_fit.fit import fit_loss_model
     from evpowertrain.machine_fit.render import fitted_map
@@ -272,22 +279,107 @@ def fit_map(
     if out.suffix.lower() != ".json" or out.is_dir() or not out.parent.is_dir():
         raise invalid("--out", str(out), "a .json file path in an existing folder")
     folder = output_folder(report, field="--report") if report is not None else None
-    stage("reading the spec and data")
-    spec = load_fit_spec(spec_file)
-    data = read_fit_data(spec)
-    stage(f"fitting {spec.name}")
-    result = fit_loss_model(spec, data)
-    doc = fitted_map(result, spec_file)
-    motor_map_from_dict(doc, f"fitted map {out.name}")  # the map loads as every map file must
-    stage(f"writing {out}")
-    atomic.write_text(out, map_file_text(doc))
-    files: list[Path] = []
-    if folder is not None:
-        stage(f"writing the report in {folder}")
-        text = command or f"evpt map fit {spec_file} --out {out} --report {folder}"
-        with atomic.folder_lock(folder):
+    text = command or f"evpt map fit {spec_file} --out {out} --report {folder}"
+    mode = "overwrite" if overwrite else "fresh"
+    with (  # the report's folder claimed before the fit, so that a refusal costs nothing
+        claim(folder, "fit-report", mode=mode, command=text)
+        if folder is not None
+        else contextlib.nullcontext()
+    ):
+        stage("reading the spec and data")
+        spec = load_fit_spec(spec_file)
+        data = read_fit_data(spec)
+        stage(f"fitting {spec.name}")
+        result = fit_loss_model(spec, data)
+        doc = fitted_map(result, spec_file)
+        motor_map_from_dict(doc, f"fitted map {out.name}")  # it loads as every map file must
+        stage(f"writing {out}")
+        atomic.write_text(out, map_file_text(doc))
+        files: list[Path] = []
+        if folder is not None:
+            stage(f"writing the report in {folder}")
             files = write_fit_report(result, folder, command=text).files
     return MapFit(result, out, files)
+
+
+#: The files `evpt study validation` and `evpt study fixed-power` write (their explorer page
+#: aside), checked before they start.
+VALIDATION_FILES = (
+    "results.csv",
+    "excluded.csv",
+    "notes.csv",
+    "summary.csv",
+    "by_make.csv",
+    "parameters.json",
+    "report.md",
+    "simulated_vs_measured.png",
+    "simulated_vs_measured.svg",
+)
+FIXED_POWER_FILES = (
+    "table4.csv",
+    "table5.csv",
+    "operating_points.csv",
+    "envelopes.csv",
+    "summary.md",
+    "operating_points.png",
+    "operating_points.svg",
+)
+
+
+def run_validation(
+    out: str | Path,
+    cars,
+    fixed=None,
+    rules=None,
+    *,
+    overwrite: bool = False,
+    progress: Callable[[str], None] | None = None,
+):
+    """`studies.validation.run` into the claimed folder `out` (kind "validation": a folder
+    holding a validation, another command's results or a user's files is refused unless
+    `overwrite`), then its explorer page. Returns (the validation's result, the page's path)."""
+    from evpowertrain.studies import validation
+
+    step = progress or (lambda message: None)
+    out = output_folder(out, field="--out")
+    mode = "overwrite" if overwrite else "fresh"
+    expect = [*VALIDATION_FILES, EXPLORER_FILE]
+    with claim(out, "validation", mode=mode, command="evpt study validation", expect=expect):
+        kwargs = {} if rules is None else {"rules": rules}
+        result = validation.run(out, cars, fixed, progress=step, **kwargs)
+        step("writing the explorer page")
+        return result, write_explorer(out)
+
+
+def run_fixed_power(
+    vehicle,
+    out: str | Path,
+    *,
+    overwrite: bool = False,
+    progress: Callable[[str], None] | None = None,
+):
+    """`studies.fixed_power.run` into the claimed folder `out` (kind "fixed-power", refused as
+    `run_validation`'s is), then its explorer page. Returns (its result, the page's path)."""
+    from evpowertrain.studies import fixed_power
+
+    step = progress or (lambda message: None)
+    out = output_folder(out, field="--out")
+    mode = "overwrite" if overwrite else "fresh"
+    expect = [*FIXED_POWER_FILES, EXPLORER_FILE]
+    with claim(out, "fixed-power", mode=mode, command="evpt study fixed-power", expect=expect):
+        result = fixed_power.run(vehicle, out, step)
+        step("writing the explorer page")
+        return result, write_explorer(out)
+
+
+def explore(out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER_FRONT) -> Path:
+    """Write `out/explorer.html` (`explorer.write_explorer`) into the claimed results folder:
+    the page replaces an earlier page evpowertrain wrote there, never a file of the user's."""
+    folder = Path(out)
+    if not folder.is_dir():  # the explorer's own message, before a claim would make it
+        return write_explorer(folder, designs_per_front)
+    with claim(folder, "study", mode="add", command="evpt explore"):
+        return write_explorer(folder, designs_per_front)
 
 
 def study_topology(study: Study, name: str, field: str = "topology") -> str:
@@ -365,23 +457,49 @@ class SweepOutcome:
 
 
 def sweep_study(
-    plan: SweepPlan, on_batch: Callable[[int, int], None] | None = None
+    plan: SweepPlan,
+    on_batch: Callable[[int, int], None] | None = None,
+    *,
+    overwrite: bool = False,
+    on_notice: Callable[[str], None] | None = None,
 ) -> SweepOutcome:
     """Evaluate every design of the grid of `plan` (`on_batch(done, total)` after each batch),
     write its non-dominated feasible designs to `plan.out/sweep_front.csv` (atomically, keeping
-    the rows of other cases and topologies), and compare them with `plan.out/fronts.csv`."""
-    with atomic.folder_lock(plan.out):  # read, sweep and write with no other run between
-        return _sweep_locked(plan, on_batch)
+    the rows of other cases and topologies), and compare them with `plan.out/fronts.csv`.
+
+    The folder is claimed (`folders.claim`): a sweep adds to a folder of sweeps or of an
+    optimisation run, but only of the same problems: rows already in sweep_front.csv of a case
+    and topology whose problem (`problem_fingerprint`) differs from this study's, or a run of
+    another study, are refused before the sweep, unless `overwrite` (which replaces the
+    folder's results). The optimiser's front of this case and topology is compared only when
+    it was found for the same problem; otherwise `on_notice` says why it is not."""
+    mode = "overwrite" if overwrite else "fresh"
+    names = [results.SWEEP_PARETO_FILE, SWEEP_STUDY_FILE]
+    with claim(
+        plan.out, "sweep", mode=mode, command="evpt sweep", joins=("sweep", "study"), expect=names
+    ) as folder:
+        return _sweep_claimed(plan, folder, on_batch, on_notice or (lambda message: None))
 
 
-def _sweep_locked(plan: SweepPlan, on_batch: Callable[[int, int], None] | None) -> SweepOutcome:
+def _sweep_claimed(
+    plan: SweepPlan,
+    folder: Claim,
+    on_batch: Callable[[int, int], None] | None,
+    on_notice: Callable[[str], None],
+) -> SweepOutcome:
     study, case, topo = plan.study, plan.case, plan.topology
+    key = f"{case.name} {topo}"
+    mine = problem_fingerprint(study, case, topo)
+    manifest = folder.manifest
+    if manifest.kind == "study":
+        _same_study(folder, study)
     path = plan.out / results.SWEEP_PARETO_FILE
     kept = None  # the rows of other cases and topologies (e.g. the study's sweeps)
     if path.is_file():  # read before the long part, so that a bad file fails at once
         old = _read_results(path)
         if {"case", "topology"} <= set(old.columns):
             kept = old[(old["case"] != case.name) | (old["topology"] != topo)]
+            _same_problems(folder, study, kept)
     swept = sweep_topology(
         study, topo, case, points=plan.points, resolution=plan.resolution, on_batch=on_batch
     )
@@ -389,6 +507,7 @@ def _sweep_locked(plan: SweepPlan, on_batch: Callable[[int, int], None] | None) 
     rows = pd.concat([kept, front], ignore_index=True) if kept is not None and len(kept) else front
     atomic.write_csv(path, rows, float_format="%.10g")
     atomic.write_text(plan.out / SWEEP_STUDY_FILE, study.model_dump_json(indent=2))
+    folder.record_problems("sweep", {key: mine})
     no_feasible = None
     if swept.no_feasible:
         no_feasible = swept.no_feasible.replace(
@@ -396,14 +515,58 @@ def _sweep_locked(plan: SweepPlan, on_batch: Callable[[int, int], None] | None) 
         )
     comparison = None
     fronts_path = plan.out / results.PARETO_FILE
-    if fronts_path.is_file() and len(result.f):
-        fronts = _read_results(fronts_path)
-        mine = fronts[(fronts["case"] == case.name) & (fronts["topology"] == topo)]
-        if len(mine):
-            ideal, nadir = hv_scale(study)
-            hv = compare(objective_matrix(study, mine), result.f, ideal, nadir)
-            comparison = HypervolumeComparison(hv["hv_front"], hv["hv_reference"], hv["difference"])
+    optimised = manifest.problems.get("fronts", {}).get(key)
+    if fronts_path.is_file() and len(result.f) and optimised is not None:
+        if optimised != mine:
+            on_notice(
+                f"{fronts_path}: its front of {case.name} {topo} is of another problem than this "
+                "sweep's (other settings, data or versions); not compared"
+            )
+        else:
+            fronts = _read_results(fronts_path)
+            theirs = fronts[(fronts["case"] == case.name) & (fronts["topology"] == topo)]
+            if len(theirs):
+                ideal, nadir = hv_scale(study)
+                hv = compare(objective_matrix(study, theirs), result.f, ideal, nadir)
+                comparison = HypervolumeComparison(
+                    hv["hv_front"], hv["hv_reference"], hv["difference"]
+                )
     return SweepOutcome(path, front, result, no_feasible, comparison)
+
+
+def _same_study(folder: Claim, study: Study) -> None:
+    """Refuse to sweep `study` into the folder of an optimisation run of another study."""
+    try:
+        saved = results.read_run(folder.root).study
+    except EvptError as exc:
+        raise EvptError(
+            f"{folder.root} holds an optimisation run that cannot be read: {exc}"
+        ) from None
+    if saved.name != study.name:
+        raise EvptError(
+            f"{folder.root} holds an optimisation run of study '{saved.name}', not of "
+            f"'{study.name}'; sweep into another folder, or add --overwrite to replace it"
+        )
+
+
+def _same_problems(folder: Claim, study: Study, kept: pd.DataFrame) -> None:
+    """Refuse to add to sweep_front.csv rows of another problem: each case and topology kept
+    must have been swept for the problem `study` poses (its recorded fingerprint)."""
+    recorded = folder.manifest.problems.get("sweep", {})
+    cases = {c.name for c in study.cases}
+    for case, topo in sorted(set(zip(kept["case"], kept["topology"], strict=True))):
+        key = f"{case} {topo}"
+        same = (
+            case in cases
+            and topo in study.topologies
+            and recorded.get(key) == problem_fingerprint(study, study.case(case), topo)
+        )
+        if not same:
+            raise EvptError(
+                f"{folder.root / results.SWEEP_PARETO_FILE} holds a sweep of {key} under other "
+                "settings than this study's; sweep into another folder, or add --overwrite to "
+                "replace the folder's results"
+            )
 
 
 def _read_results(path: Path) -> pd.DataFrame:
