@@ -19,6 +19,7 @@ from evpowertrain.cli import run
 from evpowertrain.errors import EvptError
 from evpowertrain.optimisation.nsga2 import check_checkpoint, optimise
 from evpowertrain.optimisation.run import fingerprint, run_optimisations
+from evpowertrain.workflow import run_study
 from evpowertrain.optimisation.study import load_study
 
 TINY = """
@@ -134,7 +135,7 @@ def test_a_run_cut_short_and_resumed_writes_the_uninterrupted_bytes(finished, tm
             raise Killed
 
     with pytest.raises(Killed):
-        run_optimisations(load_study(study_file), cut, on_generation=stop)
+        run_study(load_study(study_file), cut, on_generation=stop)  # as evpt optimise
     assert not (cut / "fronts.csv").exists()
     assert run(["optimise", str(study_file), "--out", str(cut), "--resume"]) == 0
     for name in ("fronts.csv", "hypervolume.csv"):
@@ -192,7 +193,7 @@ def test_a_run_killed_between_checkpoints_resumes_to_the_uninterrupted_bytes(
 
     cut = cut_file.parent / "out"
     with pytest.raises(Killed):
-        run_optimisations(load_study(cut_file), cut, on_generation=stop)
+        run_study(load_study(cut_file), cut, on_generation=stop)
     written = sorted((cut / "checkpoints").glob("*.ckpt"))  # IWM-SA's, then SM-SA's
     assert [_header_generation(p) for p in written] == left
     assert run(["optimise", str(cut_file), "--out", str(cut), "--resume"]) == 0
@@ -217,7 +218,7 @@ def test_a_run_resumes_under_another_checkpoint_interval(tmp_path):
             raise Killed
 
     with pytest.raises(Killed):
-        run_optimisations(load_study(cut_file), tmp_path / "cut" / "out", on_generation=stop)
+        run_study(load_study(cut_file), tmp_path / "cut" / "out", on_generation=stop)
     cut_file.write_text(_every(3))
     resumed = load_study(cut_file)
     assert resumed.algorithm.checkpoint_every == 3

@@ -197,8 +197,9 @@ def test_a_sweep_is_checked_before_it_runs(study_run, tmp_path, study):
 
 
 def test_an_unreadable_sweep_front_fails_before_the_grid_runs(study_run, tmp_path):
-    (tmp_path / "sweep_front.csv").write_text("")
     plan = plan_sweep(load_study(study_run / "small.toml"), "IWM-SA", points=3, out=tmp_path)
+    sweep_study(plan)
+    (tmp_path / "sweep_front.csv").write_text("")  # damaged after the sweep wrote it
     batches = []
     with pytest.raises(EvptError, match=r"sweep_front.csv: cannot read it as a results table"):
         sweep_study(plan, on_batch=lambda done, total: batches.append(done))

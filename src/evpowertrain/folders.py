@@ -169,6 +169,9 @@ class Claim:
         self._absolute = os.path.abspath(root)
         self.written: set[str] = set()  # what this command wrote (or expects to)
         self.stale: set[str] = set()  # an overwritten run's outputs, removed at `finish`
+        # The manifest is saved with the first file written: a command refused or failing
+        # before it writes anything leaves the folder's manifest as it was.
+        self._pending = True
 
     def replace(self, old: Manifest, scratch: Iterable[str]) -> None:
         """Take over the outputs of the run `old` that this one overwrites: its files in the
@@ -182,15 +185,24 @@ class Claim:
         self.manifest.files |= self.stale
         self.manifest.folders |= old.folders
 
-    def finish(self) -> None:
-        """Mark the run finished, removing the overwritten run's outputs it did not write."""
-        stale = self.stale - self.written
+    def drop_stale(self) -> None:
+        """Remove the overwritten run's outputs that this one has not written (call it once
+        every output is written, before anything reads the folder back, e.g. its explorer)."""
+        stale, self.stale = self.stale - self.written, set()
         if stale:
             remove_outputs(self.root, stale, self.manifest.folders)
             self.manifest.files -= stale
             self.manifest.folders = {
                 d for d in self.manifest.folders if self.root.joinpath(*d.split("/")).is_dir()
             }
+            self.save()
+
+    def finish(self) -> None:
+        """Mark the run finished (`drop_stale` first); a command that wrote nothing leaves
+        the folder's manifest as it was."""
+        self.drop_stale()
+        if self._pending and not self.written:
+            return
         self.manifest.state = FINISHED
         self.save()
 
@@ -209,14 +221,19 @@ class Claim:
         if rel is None or rel in _OWN:
             return
         self._check_no_link(rel)
+        if target.is_symlink():
+            raise link_error(target)
         if rel not in self.manifest.files and os.path.lexists(target):
             raise EvptError(
                 f"{target} was not written by evpowertrain (its manifest, {MANIFEST_FILE}, does "
                 "not list it), and it is never replaced; move it, or choose another folder"
             )
+        if self._pending and rel in self.manifest.files:
+            self.save()  # the first write: the manifest now says what this command is doing
         self.expect([rel])
 
     def _check_no_link(self, rel: str) -> None:
+        """An error if a folder on the way to `rel` inside the folder is a link."""
         parts = rel.split("/")
         for k in range(1, len(parts)):
             inside = self.root.joinpath(*parts[:k])
@@ -255,6 +272,7 @@ class Claim:
 
     def save(self) -> None:
         files.write_text(self.root / MANIFEST_FILE, self.manifest.to_json())
+        self._pending = False
 
 
 def link_error(path: Path) -> EvptError:
@@ -314,6 +332,10 @@ def _claim_locked(
     can_resume: bool,
 ) -> Claim:
     manifest = read_manifest(root)
+    if manifest is not None and not any(
+        os.path.lexists(root.joinpath(*f.split("/"))) for f in manifest.files
+    ):
+        manifest = None  # a command that stopped before it wrote anything: nothing to keep
     foreign = foreign_entries(root, manifest)
     theirs = manifest.describe() if manifest else ""
     kind = fresh.kind
@@ -322,21 +344,20 @@ def _claim_locked(
         folder = Claim(root, fresh, False)
         if manifest is not None:
             folder.replace(manifest, scratch)
-        folder.save()
         return folder
     if mode == "add":
         added = manifest or Manifest("", "", fresh.command, FINISHED)
-        return _new(root, added, False, save=False)
+        return Claim(root, added, False)
     if manifest is None:
         if foreign:
             raise EvptError(
                 f"{root} holds files evpowertrain did not write ({_names(foreign)}); choose an "
                 "empty or new folder, or add --overwrite to write beside them (they are kept)"
             )
-        return _new(root, fresh, False)  # empty or new; with "resume", nothing to resume
+        return Claim(root, fresh, False)  # empty or new; with "resume", nothing to resume
     if manifest.kind in joins:
         _refuse_collisions(root, expect, foreign)
-        return _new(root, manifest, False, save=False)
+        return Claim(root, manifest, False)
     if manifest.kind != kind:
         raise EvptError(
             f"{root} holds the results of {theirs}; choose another folder, or add --overwrite "
@@ -345,7 +366,7 @@ def _claim_locked(
     if mode == "resume":
         _refuse_collisions(root, expect, foreign)
         manifest.state = RUNNING
-        return _new(root, manifest, True)
+        return Claim(root, manifest, True)
     finished = manifest.state == FINISHED
     what = "a finished" if finished else "an unfinished (stopped)"
     if can_resume:
@@ -354,13 +375,6 @@ def _claim_locked(
     else:
         how = "add --overwrite to replace it"
     raise EvptError(f"{root} holds {what} run of {theirs}; {how}")
-
-
-def _new(root: Path, manifest: Manifest, resumed: bool, *, save: bool = True) -> Claim:
-    folder = Claim(root, manifest, resumed)
-    if save:
-        folder.save()
-    return folder
 
 
 def _refuse_collisions(root: Path, expect: list[str], foreign: list[str]) -> None:

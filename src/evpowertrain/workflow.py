@@ -194,6 +194,7 @@ def _run_locked(
         extension=extension,
         compare=base,
     )
+    folder.drop_stale()  # an overwritten run's outputs this one did not write
     if on_stage:
         on_stage("explorer page")
     files.append(write_explorer(out, locked=True))  # the run holds the folder's lock
@@ -244,6 +245,10 @@ def base_run(study: Study, folder: str | Path) -> BaseRun:
     return base
 
 
+#: The files of a fit report (`reporting.fit_report.write_fit_report`).
+FIT_REPORT_FILES = ("fit.md", "residuals.csv", "fit_contours.png", "fit_contours.svg")
+
+
 @dataclass(frozen=True)
 class MapFit:
     """What `fit_map` did: the fit, the map written and the report's files."""
@@ -282,7 +287,7 @@ def fit_map(
     text = command or f"evpt map fit {spec_file} --out {out} --report {folder}"
     mode = "overwrite" if overwrite else "fresh"
     with (  # the report's folder claimed before the fit, so that a refusal costs nothing
-        claim(folder, "fit-report", mode=mode, command=text)
+        claim(folder, "fit-report", mode=mode, command=text, expect=FIT_REPORT_FILES)
         if folder is not None
         else contextlib.nullcontext()
     ):
@@ -344,9 +349,12 @@ def run_validation(
     out = output_folder(out, field="--out")
     mode = "overwrite" if overwrite else "fresh"
     expect = [*VALIDATION_FILES, EXPLORER_FILE]
-    with claim(out, "validation", mode=mode, command="evpt study validation", expect=expect):
+    with claim(
+        out, "validation", mode=mode, command="evpt study validation", expect=expect
+    ) as folder:
         kwargs = {} if rules is None else {"rules": rules}
         result = validation.run(out, cars, fixed, progress=step, **kwargs)
+        folder.drop_stale()
         step("writing the explorer page")
         return result, write_explorer(out)
 
@@ -366,8 +374,11 @@ def run_fixed_power(
     out = output_folder(out, field="--out")
     mode = "overwrite" if overwrite else "fresh"
     expect = [*FIXED_POWER_FILES, EXPLORER_FILE]
-    with claim(out, "fixed-power", mode=mode, command="evpt study fixed-power", expect=expect):
+    with claim(
+        out, "fixed-power", mode=mode, command="evpt study fixed-power", expect=expect
+    ) as folder:
         result = fixed_power.run(vehicle, out, step)
+        folder.drop_stale()
         step("writing the explorer page")
         return result, write_explorer(out)
 
