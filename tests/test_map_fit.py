@@ -3,6 +3,7 @@ quality targets, a fit recovers known coefficients, bad input gets one-line erro
 report holds every residual."""
 
 import json
+import os
 import re
 import tomllib
 from importlib import resources
@@ -357,6 +358,38 @@ def _case(folder: Path, case: str) -> list[str]:
         raw["tables"]["sys2"] = {"product_of": ["fe", "system"], "holds": "system_efficiency"}
     elif case == "out is not a JSON file":
         out = ["--out", str(folder / "map.txt")]
+    elif case == "one point 50 times":  # 50 lines, one (speed, torque): 1 point, not 50
+        del raw["tables"]["fe"]
+        system = pd.read_csv(folder / "system.csv")
+        pd.concat([system.iloc[[10]]] * 50).to_csv(folder / "system.csv", index=False)
+    elif case == "12 points, each 5 times":  # 60 lines but only 12 distinct points
+        del raw["tables"]["fe"]
+        system = pd.read_csv(folder / "system.csv")
+        pd.concat([system.iloc[::9].head(12)] * 5).to_csv(folder / "system.csv", index=False)
+    elif case == "no point in field weakening":  # every point below base speed (2728 rpm)
+        for name, column in (("system.csv", "rpm"), ("fe.csv", "speed_rpm")):
+            table = pd.read_csv(folder / name)
+            table[table[column] <= 2500].to_csv(folder / name, index=False)
+    elif case == "a field too many":  # pandas took the first field as an index: a shift
+        lines = (folder / "system.csv").read_text().splitlines()
+        lines[1] += ",0.5"
+        (folder / "system.csv").write_text("\n".join(lines) + "\n")
+    elif case == "a field too few":
+        lines = (folder / "fe.csv").read_text().splitlines()
+        lines[5] = lines[5].rsplit(",", 1)[0]
+        (folder / "fe.csv").write_text("\n".join(lines) + "\n")
+    elif case == "data file a link to /dev/zero":
+        (folder / "system.csv").unlink()
+        (folder / "system.csv").symlink_to("/dev/zero")
+    elif case == "data file a FIFO":
+        (folder / "fe.csv").unlink()
+        os.mkfifo(folder / "fe.csv")
+    elif case == "data file a folder":
+        (folder / "fe.csv").unlink()
+        (folder / "fe.csv").mkdir()
+    elif case == "envelope a link to /dev/zero":
+        (folder / "env.csv").symlink_to("/dev/zero")
+        raw["envelope"] = "env.csv"
     spec = _spec_file(folder, raw)
     if case == "malformed TOML":
         spec.write_text(spec.read_text().replace("[tables.system]", "[tables.system"))
@@ -374,8 +407,25 @@ BAD = {
     "negative loss": r"\(fe\.csv\): copper at line 8 = -3 is not allowed: a loss >= 0 W",
     "missing column": r"value_column = 'efficiency' is not allowed: one of the file's columns",
     "speed above the maximum": r"rpm at line 4 = 11000 is not allowed: <= max_speed_rpm = 10500",
-    "too few points": r"8 fitted data points is not allowed: the fit needs more points than its "
-    r"12 free coefficients",
+    "too few points": r"8 distinct fitted data points is not allowed: the fit needs more distinct "
+    r"\(speed, torque\) points than its 12 free coefficients",
+    "one point 50 times": r"synthetic machine: 1 distinct fitted data points is not allowed: .* a "
+    r"point repeated in a table counts once",
+    "12 points, each 5 times": r"12 distinct fitted data points is not allowed",
+    "no point in field weakening": r"the data do not determine x_q \(no fitted residual changes "
+    r"with it\): add data where it acts, or hold it under \[fit\] fixed",
+    "a field too many": r"tables\.system \(system\.csv\) line 2 = '4 fields' is not allowed: 3, "
+    r"one per header column",
+    "a field too few": r"tables\.fe \(fe\.csv\) line 6 = '5 fields' is not allowed: 6, one per "
+    r"header column",
+    "data file a link to /dev/zero": r"tables\.system data file = '.*system\.csv' is not allowed: a "
+    r"regular file, not a character device",
+    "data file a FIFO": r"tables\.fe data file = '.*fe\.csv' is not allowed: a regular file, not "
+    r"a FIFO",
+    "data file a folder": r"tables\.fe data file = '.*fe\.csv' is not allowed: a regular file, "
+    r"not a folder",
+    "envelope a link to /dev/zero": r"envelope file = '.*env\.csv' is not allowed: a regular file, "
+    r"not a character device",
     "missing data file": r"tables\.fe\.file = 'nowhere\.csv' is not allowed: an existing CSV file",
     "unknown key": r"key 'tables\.fe\.weigth' is not recognised\. Did you mean "
     r"'tables\.fe\.weight'",

@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import csv
 import difflib
+import io
 import json
+import os
+import stat
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 class EvptError(ValueError):
@@ -55,13 +62,71 @@ def _type_name(value: object) -> str:
     return type(value).__name__
 
 
+#: The largest input file read (a TOML, JSON or CSV file, a results table): 256 MiB, as a
+#: checkpoint (optimisation/checkpoint.py); far above any real one (the paper study's
+#: fronts.csv is 3 MB, EPA's whole test car list of a year 4 MB).
+MAX_INPUT_BYTES = 256 * 2**20
+
+
+def read_bytes(path: Path, what: str, limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of an input file, or a one-line error naming `what` it should hold: a
+    missing or unreadable file, one that is not a regular file (a folder, a FIFO, a device
+    such as /dev/zero, or a link to one: opened without blocking and refused before a byte
+    is read) and one of more than `limit` bytes are no traceback and no endless read."""
+    try:
+        fd = os.open(path, os.O_RDONLY | _NONBLOCK | _CLOEXEC)
+    except OSError as exc:
+        raise _unreadable(path, what, f"a readable file ({exc.strerror})") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise _unreadable(path, what, f"a regular file, not {_file_kind(info)}")
+        if info.st_size > limit:
+            raise _unreadable(path, what, f"a file of at most {limit} bytes ({info.st_size})")
+        with os.fdopen(os.dup(fd), "rb") as handle:
+            data = handle.read(limit + 1)  # the file may have grown since fstat
+    except OSError as exc:
+        raise _unreadable(path, what, f"a readable file ({exc.strerror})") from None
+    finally:
+        os.close(fd)
+    if len(data) > limit:
+        raise _unreadable(path, what, f"a file of at most {limit} bytes")
+    return data
+
+
+def _unreadable(path: Path, what: str, allowed: str) -> EvptError:
+    """The error for the input file `path`, named whole (`invalid` would shorten a path)."""
+    return EvptError(f"{what} file = {str(path)!r} is not allowed: {allowed}")
+
+
+_NONBLOCK = getattr(os, "O_NONBLOCK", 0)  # opening a FIFO with no writer must not wait
+_CLOEXEC = getattr(os, "O_CLOEXEC", 0)
+
+
+def _file_kind(info: os.stat_result) -> str:
+    mode = info.st_mode
+    for test, kind in (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return kind
+    return "a special file"
+
+
 def read_text(path: Path, what: str) -> str:
     """The text of an input file (UTF-8, a BOM allowed), or a one-line error naming `what`
-    it should hold ('motor map'): a missing, unreadable or non-UTF-8 file is no traceback."""
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise invalid(f"{what} file", str(path), f"a readable file ({exc.strerror})") from None
+    it should hold ('motor map'): a missing, unreadable, non-regular, oversized
+    (`read_bytes`) or non-UTF-8 file is no traceback."""
+    return decode_text(read_bytes(path, what), path, what)
+
+
+def decode_text(data: bytes, path: Path, what: str) -> str:
+    """`data`, the bytes of the file `path`, as UTF-8 text (a BOM allowed), or a one-line
+    error naming `what` the file should hold."""
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -71,18 +136,86 @@ def read_text(path: Path, what: str) -> str:
         ) from None
 
 
+def check_csv_fields(text: str, label: str) -> None:
+    """Refuse CSV `text` (the file `label`) any row of which has more or fewer fields than its
+    header, naming the line: pandas would take a leading extra field as an index and shift
+    every column (the error then names the wrong value), or fill a short row with NaN. Blank
+    lines are skipped, as pandas skips them; a field the csv module cannot read (a NUL, a
+    field beyond its size limit) is refused too."""
+    reader = csv.reader(io.StringIO(text, newline=""))
+    width = None
+    try:
+        for row in reader:
+            if not any(cell.strip() for cell in row):
+                continue
+            if width is None:
+                width = len(row)
+            elif len(row) != width:
+                raise invalid(
+                    f"{label} line {reader.line_num}",
+                    f"{len(row)} fields",
+                    f"{width}, one per header column (a comma too many or too few?)",
+                )
+    except csv.Error as exc:
+        raise invalid(f"{label} line {reader.line_num}", "unreadable", f"CSV ({exc})") from None
+
+
+def read_csv(path: Path, what: str, label: str, **options: Any) -> pd.DataFrame:
+    """A CSV input file as a table (pandas' `read_csv` `options`), strictly: read as
+    `read_text` reads (a regular UTF-8 file of at most `MAX_INPUT_BYTES`), then `parse_csv`;
+    every fault a one-line `EvptError`, those after the reading naming the file as `label`."""
+    return parse_csv(read_text(path, what), label, **options)
+
+
+def parse_csv(text: str, label: str, **options: Any) -> pd.DataFrame:
+    """CSV `text` (of the file `label`) as a table (pandas' `read_csv` `options`), every row
+    as many fields as the header (`check_csv_fields`); a malformed table is a one-line
+    `EvptError` naming `label`."""
+    import pandas as pd
+
+    check_csv_fields(text, label)
+    try:
+        return pd.read_csv(io.StringIO(text), **options)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError, OverflowError) as exc:
+        reason = " ".join(str(exc).split())
+        raise EvptError(f"{label}: not a readable CSV table ({reason})") from None
+
+
 class NonFinite(str):
     """A JSON `NaN`, `Infinity` or `-Infinity`, kept as its name: never a number, so that the
     field holding it reports it (json.loads would read it as a float)."""
 
 
+class RepeatedKey(ValueError):
+    """A JSON object that gives a key twice (json.loads would keep the last)."""
+
+    def __init__(self, key: str):
+        super().__init__(key)
+        self.key = key
+
+
+def _once(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """An object's pairs as a dict, refusing a repeated key."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise RepeatedKey(key)
+        out[key] = value
+    return out
+
+
 def read_json(path: Path, what: str) -> Any:
     """A JSON file's content, strictly: UTF-8, no number too long to read and no nesting too
-    deep for Python, every fault a one-line error naming `what`; NaN and Infinity come as
-    `NonFinite` names, which no number field takes."""
+    deep for Python, no key given twice in an object (JSON would keep the last one silently),
+    every fault a one-line error naming `what`; NaN and Infinity come as `NonFinite` names,
+    which no number field takes."""
     text = read_text(path, what)
     try:
-        return json.loads(text, parse_constant=NonFinite)
+        return json.loads(text, parse_constant=NonFinite, object_pairs_hook=_once)
+    except RepeatedKey as exc:
+        raise invalid(
+            f"{what} {path.name}", f"key {exc.key!r} twice", "each key once in an object"
+        ) from None
     except json.JSONDecodeError as exc:
         raise invalid(
             f"{what} {path.name}", f"line {exc.lineno}", f"valid JSON ({exc.msg})"

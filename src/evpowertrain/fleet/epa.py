@@ -35,8 +35,10 @@ about the whole configuration). The rules, also in docs/validation.md:
 8. A missing coast-down coefficient or test mass excludes, and so does a curve that cannot be
    a car's: A or C negative, or the force negative at some speed up to 250 km/h. A negative B
    is kept when the force stays positive.
-9. A missing, unreadable or non-UTF-8 file, a file without one of `REQUIRED_COLUMNS`, or a file
-   with no electric charge-depleting row is a one-line `EvptError`.
+9. A missing, unreadable or non-UTF-8 file, one that is not a regular file or is larger than
+   `errors.MAX_INPUT_BYTES`, a row with more or fewer fields than the header, a file without
+   one of `REQUIRED_COLUMNS`, or a file with no electric charge-depleting row is a one-line
+   `EvptError`.
 
 Units: hp x 0.745699872 = kW, lb x 0.45359237 = kg, lbf x 4.4482216152605 = N,
 mph x 0.44704 = m/s, mile = 1.609344 km. The conversions are made here and nowhere else.
@@ -44,7 +46,6 @@ mph x 0.44704 = m/s, mile = 1.609344 km. The conversions are made here and nowhe
 
 from __future__ import annotations
 
-import io
 import math
 import re
 from dataclasses import dataclass
@@ -55,7 +56,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from evpowertrain.errors import EvptError, read_text
+from evpowertrain.errors import EvptError, parse_csv, read_text
 from evpowertrain.model.cycles import load_cycle
 
 PACKAGED_TEST_CARS = "bev_2022_test_car_list.csv"
@@ -186,11 +187,10 @@ def read_test_car_list(path: str | Path | None = None) -> TestCarList:
 
 def _rows(text: str, name: str) -> pd.DataFrame:
     """The electric charge-depleting rows of the file, every cell a stripped string, with the
-    normalised make (column "make") and the note it needed (column "make_note")."""
-    try:
-        frame = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise EvptError(f"EPA test car list {name} is not a readable CSV file: {exc}") from None
+    normalised make (column "make") and the note it needed (column "make_note"). A row with
+    more or fewer fields than the header is refused with its line (pandas would shift the
+    columns of a row with one more)."""
+    frame = parse_csv(text, f"EPA test car list {name}", dtype=str, keep_default_na=False)
     missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
     if missing:
         raise EvptError(

@@ -23,13 +23,14 @@ inverter point where a motor point lies outside their convex hull; `FitData.note
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from evpowertrain.errors import EvptError, invalid
+from evpowertrain.errors import EvptError, decode_text, invalid, parse_csv, read_bytes
 from evpowertrain.machine_fit.envelope import Envelope, rating_nm, spec_envelope
 from evpowertrain.machine_fit.spec import FitSpec, Table
 
@@ -54,48 +55,57 @@ POINT_COLUMNS = [
 @dataclass(frozen=True)
 class FitData:
     """The points of every table (columns in the module docstring), the map's envelope, the
-    files read (table -> path) and notes on how tables were combined."""
+    files read (table -> path), notes on how tables were combined and the SHA-256 of each
+    file's bytes as they were read (table -> hex digest; the map's source quotes it)."""
 
     points: pd.DataFrame
     envelope: Envelope
     files: dict[str, Path] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    digests: dict[str, str] = field(default_factory=dict)
 
     def fitted_points(self) -> int:
-        """Number of distinct points (table, line) that carry weight in the fit."""
+        """Number of distinct points that carry weight in the fit: (table, speed, torque), so
+        that a point a table gives on several lines (a repeated measurement, or a copied row)
+        counts once, while one point of two tables (motor and inverter efficiency) counts
+        twice: they are different measurements."""
         fitted = self.points[self.points["weight"] > 0]
-        return int(fitted[["table", "line"]].drop_duplicates().shape[0])
+        return int(fitted[["table", "speed_rpm", "torque_nm"]].drop_duplicates().shape[0])
 
 
 def read_fit_data(spec: FitSpec) -> FitData:
     """Read, check and combine every table of `spec`; one-line `EvptError` on bad input."""
     envelope = spec_envelope(spec)
-    frames, files, notes = {}, {}, []
+    frames, files, digests, notes = {}, {}, {}, []
     for name, table in spec.tables.items():
         if table.file is not None:
             path = spec.path(table.file)
-            frames[name] = _read_table(spec, name, table, path, envelope)
+            data = read_data_file(name, table, path)
+            frames[name] = _read_table(spec, name, table, path, data, envelope)
             files[name] = path
+            digests[name] = hashlib.sha256(data).hexdigest()
     for name, table in spec.tables.items():
         if table.product_of is not None:
             frames[name], note = _product(spec, name, table, frames)
             notes.append(note)
     points = pd.concat([frames[n] for n in spec.tables], ignore_index=True)
-    return FitData(points[POINT_COLUMNS], envelope, files, notes)
+    return FitData(points[POINT_COLUMNS], envelope, files, notes, digests)
+
+
+def read_data_file(name: str, table: Table, path: Path) -> bytes:
+    """The bytes of table `name`'s data file (`errors.read_bytes`: a regular file of at most
+    `MAX_INPUT_BYTES`); a missing one names the spec's key."""
+    if not (path.exists() or path.is_symlink()):
+        raise invalid(f"tables.{name}.file", table.file, "an existing CSV file")
+    return read_bytes(path, f"tables.{name} data")
 
 
 def _read_table(
-    spec: FitSpec, name: str, table: Table, path: Path, envelope: Envelope
+    spec: FitSpec, name: str, table: Table, path: Path, data: bytes, envelope: Envelope
 ) -> pd.DataFrame:
+    """The points of table `name`, from `data`, the bytes of its file `path`."""
     label = f"tables.{name} ({path.name})"
-    try:
-        raw = pd.read_csv(path)
-    except FileNotFoundError:
-        raise invalid(f"tables.{name}.file", table.file, "an existing CSV file") from None
-    except (OSError, ValueError, pd.errors.ParserError) as exc:
-        raise EvptError(
-            f"{label}: not a readable CSV table ({' '.join(str(exc).split())})"
-        ) from None
+    raw = parse_csv(decode_text(data, path, "data table"), label)
     if raw.empty:
         raise EvptError(f"{label}: the table has no rows")
     speed = _numbers(raw, table.speed_column, label, "speed_column")

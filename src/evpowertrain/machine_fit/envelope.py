@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from evpowertrain.errors import EvptError, invalid
+from evpowertrain.errors import invalid, read_csv
 from evpowertrain.machine_fit.spec import CONSTANT_POWER, FitSpec
 
 RPM = math.pi / 30.0  # rad/s per rpm
@@ -68,16 +68,9 @@ def spec_envelope(spec: FitSpec) -> Envelope:
         return Envelope(*rating, np.empty(0), np.empty(0), text, power)
     path = spec.path(spec.envelope)
     label = f"envelope file {path.name}"
-    try:
-        table = pd.read_csv(path)
-    except FileNotFoundError:
-        raise invalid(
-            "envelope", spec.envelope, f"'{CONSTANT_POWER}' or an existing CSV file"
-        ) from None
-    except (OSError, ValueError, pd.errors.ParserError) as exc:
-        raise EvptError(
-            f"{label}: not a readable CSV table ({' '.join(str(exc).split())})"
-        ) from None
+    if not (path.exists() or path.is_symlink()):
+        raise invalid("envelope", spec.envelope, f"'{CONSTANT_POWER}' or an existing CSV file")
+    table = read_csv(path, "envelope", label)
     speed, torque = (_column(table, c, label) for c in ENVELOPE_COLUMNS)
     if speed.size < 2 or np.any(np.diff(speed) <= 0):
         i = 1 + int(np.argmax(np.diff(speed) <= 0)) if speed.size >= 2 else 0

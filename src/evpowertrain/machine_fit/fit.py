@@ -134,9 +134,10 @@ def fit_loss_model(spec: FitSpec, data: FitData) -> FitResult:
     n_points = data.fitted_points()
     if n_points <= len(free):
         raise EvptError(
-            f"{spec.name}: {n_points} fitted data points is not allowed: the fit needs more "
-            f"points than its {len(free)} free coefficients ({', '.join(free)}); add data, "
-            "raise a table's weight, or hold coefficients under [fit] fixed"
+            f"{spec.name}: {n_points} distinct fitted data points is not allowed: the fit needs "
+            f"more distinct (speed, torque) points than its {len(free)} free coefficients "
+            f"({', '.join(free)}; a point repeated in a table counts once); add data, raise a "
+            "table's weight, or hold coefficients under [fit] fixed"
         )
     points = data.points
     used = points[points["weight"] > 0]
@@ -157,6 +158,7 @@ def fit_loss_model(spec: FitSpec, data: FitData) -> FitResult:
     start = np.array([getattr(ASSUMED_LEAF, n) for n in free])
     start = np.clip(start, lower + 1e-3 * (upper - lower), upper - 1e-3 * (upper - lower))
     solution = least_squares(stacked, start, bounds=(lower, upper), x_scale="jac", method="trf")
+    _check_determined(spec, free, solution.jac)
     values, at_bound = _finished(free, solution.x, lower, upper)
     model = model_of(np.array([values[n] for n in free]))
     fitted = predict(model, points["quantity"].to_numpy(), points["speed_rpm"], points["torque_nm"])
@@ -179,6 +181,24 @@ def fit_loss_model(spec: FitSpec, data: FitData) -> FitResult:
         message=str(solution.message),
         notes=list(data.notes),
     )
+
+
+def _check_determined(spec: FitSpec, free: tuple[str, ...], jacobian: np.ndarray) -> None:
+    """Refuse a fit whose data leave a free coefficient without effect: no fitted residual
+    changes with it (its column of the Jacobian at the solution is zero), so the map would
+    hold its start value as if fitted; say, the field-weakening coefficients with no point
+    above base speed. (Coefficients the data see only together are not refused: with system
+    efficiency alone, copper and inverter conduction loss are both ~ i^2 and only their sum
+    is fitted, but the map holds that sum.)"""
+    norms = np.linalg.norm(np.asarray(jacobian, dtype=float), axis=0)
+    if not np.all(np.isfinite(norms)):
+        raise EvptError(f"{spec.name}: the fit's residuals are not finite near its solution")
+    if (norms == 0).any():
+        name = free[int(np.argmax(norms == 0))]
+        raise EvptError(
+            f"{spec.name}: the data do not determine {name} (no fitted residual changes with "
+            f"it): add data where it acts, or hold it under [fit] fixed"
+        )
 
 
 def _fixed(spec: FitSpec, data: FitData) -> tuple[dict[str, float], dict[str, str]]:

@@ -4,7 +4,6 @@ SHA-256), the model, its coefficients and the fit's headline figures."""
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -64,7 +63,7 @@ def map_source(result: FitResult, spec_name: str) -> str:
     )
     weights = ", ".join(f"{name} {t.weight:g}" for name, t in spec.tables.items())
     files = ", ".join(
-        f"{name}: {path.name} (sha256 {_sha256(path)[:12]})"
+        f"{name}: {path.name} (sha256 {result.data.digests[name][:12]})"
         for name, path in result.data.files.items()
     )
     return (
@@ -83,7 +82,3 @@ def _figure(row, main: str) -> str:
         f"{row.table} {row.quantity} RMS {row.rms:.2f} {row.unit}, worst {row.worst:+.2f} "
         f"({row.points} points {where})"
     )
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
