@@ -391,6 +391,11 @@ def _case(folder: Path, case: str) -> list[str]:
         (folder / "env.csv").symlink_to("/dev/zero")
         raw["envelope"] = "env.csv"
     spec = _spec_file(folder, raw)
+    if case == "base_dir in the spec":  # would read another folder's data as this spec's
+        (folder / "elsewhere").mkdir()
+        for name in ("system.csv", "fe.csv"):
+            (folder / "elsewhere" / name).write_bytes((folder / name).read_bytes())
+        spec.write_text(f"base_dir = {str(folder / 'elsewhere')!r}\n" + spec.read_text())
     if case == "malformed TOML":
         spec.write_text(spec.read_text().replace("[tables.system]", "[tables.system"))
     return [str(spec), *out]
@@ -448,6 +453,8 @@ BAD = {
     "out is not a JSON file": r"--out = '/.* is not allowed: a \.json file path in an existing "
     r"folder",
     "malformed TOML": r"fit spec file spec\.toml: malformed TOML",
+    "base_dir in the spec": r"fit spec spec\.toml: base_dir = '.* is not allowed: no such key in "
+    r"a fit spec \(relative paths start from the spec file's folder\)",
 }
 
 

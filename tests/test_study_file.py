@@ -304,3 +304,52 @@ def test_a_bad_sweep_grid_is_refused_at_load(tmp_path, sweep, message):
     path.write_text(HEAD + f'[sweep]\ntopologies = ["SM-SA"]\n{sweep}\n')
     with pytest.raises(EvptError, match=re.escape(message)):
         load_study(path)
+
+
+def test_a_study_file_cannot_move_where_its_paths_start(tmp_path):
+    """`base_dir` is the folder the tool reads a study file from, never a key of the file: a
+    file's own would make its relative paths (vehicle, cycles, maps, extends) start elsewhere,
+    here reading another folder's heavier car."""
+    text = (resources.files("evpowertrain") / "data" / "leaf_baseline.toml").read_text()
+    (tmp_path / "car.toml").write_text(text)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "car.toml").write_text(
+        text.replace("kerb_mass_kg = 1521.0", "kerb_mass_kg = 1900.0")
+    )
+    study = HEAD + 'vehicle = "car.toml"\n'
+    (tmp_path / "s.toml").write_text(study)
+    assert load_study(tmp_path / "s.toml").base_vehicle.body.kerb_mass_kg == 1521.0
+    for base_dir in (str(elsewhere), "", "."):
+        (tmp_path / "moved.toml").write_text(f"base_dir = {base_dir!r}\n" + study)
+        with pytest.raises(EvptError) as info:
+            load_study(tmp_path / "moved.toml")
+        assert str(info.value).startswith("moved.toml: base_dir = '")
+        assert str(info.value).endswith(
+            " is not allowed: no such key in a study file (relative paths start from the file's "
+            "own folder)"
+        )
+    # nor in a study another extends (its own `extends` would start from there)
+    (elsewhere / "parent.toml").write_text(f"base_dir = {str(tmp_path)!r}\n" + study)
+    (tmp_path / "child.toml").write_text('extends = "elsewhere/parent.toml"\nseed = 4\n')
+    with pytest.raises(EvptError, match=r"parent\.toml: base_dir = .* is not allowed"):
+        load_study(tmp_path / "child.toml")
+
+
+def test_the_study_a_run_saved_keeps_where_its_paths_started(tmp_path):
+    """study.json, which the tool writes and reads back, carries the study's `base_dir`: read
+    from elsewhere, its vehicle file is still the one beside the study file."""
+    import json
+
+    from evpowertrain.optimisation.study import study_from_dict
+
+    text = (resources.files("evpowertrain") / "data" / "leaf_baseline.toml").read_text()
+    (tmp_path / "car.toml").write_text(
+        text.replace("kerb_mass_kg = 1521.0", "kerb_mass_kg = 1700.0")
+    )
+    (tmp_path / "s.toml").write_text(HEAD + 'vehicle = "car.toml"\n')
+    study = load_study(tmp_path / "s.toml")
+    saved = json.loads(study.model_dump_json(indent=2))
+    assert saved["base_dir"] == str(tmp_path.resolve())
+    again = study_from_dict(saved, "study.json")
+    assert again == study and again.base_vehicle.body.kerb_mass_kg == 1700.0

@@ -418,7 +418,23 @@ def packaged_study_text(name: str = "paper") -> str:
 
 
 def _read(path: Path, label: str) -> Study:
-    return study_from_dict(_extended(read_toml(path, "study", label), label, ()), label)
+    return study_from_dict(_extended(_study_file(path, label), label, ()), label)
+
+
+def _study_file(path: Path, label: str) -> dict:
+    """A study TOML file's fields (`read_toml`), `base_dir` its own folder: the one key a
+    study has that the tool sets, never the file (a file's `base_dir` would move where its
+    relative paths start). study.json, which the tool writes and `study_from_dict` reads,
+    keeps the study's `base_dir`, so its paths resolve as the run's did."""
+    data = read_toml(path, "study", label)
+    folder = str(path.parent.resolve())
+    if data.get("base_dir") != folder:
+        raise invalid(
+            f"{label}: base_dir",
+            data.get("base_dir"),
+            "no such key in a study file (relative paths start from the file's own folder)",
+        )
+    return data
 
 
 def _extended(data: dict, label: str, seen: tuple[str, ...]) -> dict:
@@ -433,7 +449,7 @@ def _extended(data: dict, label: str, seen: tuple[str, ...]) -> dict:
     if base in PACKAGED_STUDIES:
         ref = resources.files("evpowertrain") / "data" / "studies" / PACKAGED_STUDIES[base]
         with resources.as_file(ref) as p:
-            parent = read_toml(Path(p), "study", PACKAGED_STUDIES[base])
+            parent = _study_file(Path(p), PACKAGED_STUDIES[base])
         key = f"packaged:{base}"
     else:
         path = Path(base)
@@ -443,7 +459,7 @@ def _extended(data: dict, label: str, seen: tuple[str, ...]) -> dict:
             raise invalid(
                 f"{label}: extends", base, f"one of {study_names()} or an existing study TOML"
             )
-        parent = read_toml(path, "study", path.name)
+        parent = _study_file(path, path.name)
         key = str(path.resolve())
     if key in seen:
         raise invalid(f"{label}: extends", base, "a study that does not extend this one again")
