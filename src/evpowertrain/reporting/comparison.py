@@ -38,6 +38,7 @@ from evpowertrain.reporting.front_figures import (
     figure_stem,
     front_2d,
     pairs,
+    plain,
     save,
     topology_style,
 )
@@ -326,7 +327,8 @@ def draw_front_comparison(
         ax.set_ylabel(axis_label(y), fontsize=8)
     fig.suptitle(
         f"{case_title(runs['this'], case)}: {METRICS[y].label.lower()} against "
-        f"{METRICS[x].label.lower()}\ngrey: base run ({base.study.name}, {base.folder}); "
+        f"{METRICS[x].label.lower()}\ngrey: base run ({plain(base.study.name)}, "
+        f"{plain(base.folder)}); "
         "colour: this run",
         fontsize=9,
     )
@@ -349,7 +351,10 @@ def draw_guideline_comparison(study: Study, fronts: pd.DataFrame, base: BaseRun)
         layout="constrained",
     )
     axes = fig.subplots(len(shared.cases), 2, squeeze=False, sharey=True)
-    titles = {"base": f"base run ({base.study.name}, {base.folder})", "this": "this run"}
+    titles = {
+        "base": f"base run ({plain(base.study.name)}, {plain(base.folder)})",
+        "this": "this run",
+    }
     for row, case in zip(axes, shared.cases, strict=True):
         for ax, (run, part) in zip(row, runs.items(), strict=True):
             scores = guideline_scores(part, study.objectives, case, rc)

@@ -23,10 +23,11 @@ from evpowertrain.machine_fit.data import interpolate_scattered
 from evpowertrain.machine_fit.envelope import RPM
 from evpowertrain.machine_fit.fit import FitResult, predict
 from evpowertrain.machine_fit.render import MODEL_TEXT
+from evpowertrain.machine_fit.spec import FitSpec
 from evpowertrain.model.loss_model import COEFFICIENTS, COMPONENTS, loss_components_w
 from evpowertrain.model.motor_map import MotorMap, load_motor_map, packaged_map_name
-from evpowertrain.reporting.front_figures import save
-from evpowertrain.reporting.markdown import markdown_table
+from evpowertrain.reporting.front_figures import plain, save
+from evpowertrain.reporting.markdown import markdown_table, md
 
 #: Efficiency contour levels of the figure, %.
 LEVELS = [70, 80, 85, 88, 90, 92, 93, 94, 95, 96, 96.5, 97, 97.5, 98]
@@ -83,22 +84,22 @@ def residual_table(result: FitResult) -> pd.DataFrame:
 def fit_lines(result: FitResult, command: str) -> list[str]:
     """The lines of fit.md."""
     spec = result.spec
-    lines = [f"# Loss-model fit: {spec.name}", ""]
+    lines = [f"# Loss-model fit: {md(spec.name)}", ""]
     lines += [
-        f"Made by `{command}`.",
+        f"Made by {md(command, code=True)}.",
         "",
         f"- **Model** (`evpowertrain.model.loss_model`): {MODEL_TEXT}.",
         f"- **Rating:** {spec.rated_power_kw:g} kW, {spec.peak_torque_nm:g} N m, "
         f"{spec.max_speed_rpm:g} rpm (base speed "
         f"{result.model.base_speed_rad_s / RPM:.1f} rpm).",
-        f"- **Envelope:** {result.data.envelope.description}.",
-        f"- **Source:** {' '.join(spec.source.split())}",
+        f"- **Envelope:** {md(result.data.envelope.description)}.",
+        f"- **Source:** {md(spec.source)}",
         "",
         "## Data",
         "",
     ]
-    lines += markdown_table(_data_table(result)) + [""]
-    lines += [f"- {note}." for note in result.notes]
+    lines += markdown_table(_data_table(result), text=("table", "from", "description")) + [""]
+    lines += [f"- {_note(note, spec)}." for note in result.notes]
     lines += [
         "- Residual = fitted - measured: efficiency in percentage points; a loss in % of the "
         "point's measured total loss.",
@@ -117,19 +118,19 @@ def fit_lines(result: FitResult, command: str) -> list[str]:
     ]
     lines += markdown_table(coefficient_table(result)) + [""]
     lines += ["## Fit statistics", ""]
-    lines += markdown_table(_format(result.headline(), "headline")) + [""]
+    lines += markdown_table(_format(result.headline(), "headline"), text=("table",)) + [""]
     lines += ["All subsets:", ""]
-    lines += markdown_table(_format(result.stats, "stats")) + [""]
+    lines += markdown_table(_format(result.stats, "stats"), text=("table",)) + [""]
     points = point_table(result)
     if len(points):
         lines += ["## Report points", ""]
-        lines += markdown_table(points) + [""]
+        lines += markdown_table(points, text=("note",)) + [""]
         lines += ["Loss split at the report points (W):", ""]
         lines += markdown_table(split_table(result)) + [""]
     regions = region_table(result)
     if len(regions):
         lines += ["## Report regions (efficiency range inside the envelope, %)", ""]
-        lines += markdown_table(regions) + [""]
+        lines += markdown_table(regions, text=("note",)) + [""]
     lines += ["## Residuals per point", ""]
     lines += [
         "Every row is in `residuals.csv`. Below, per table: speed x torque grids of the residual "
@@ -137,9 +138,17 @@ def fit_lines(result: FitResult, command: str) -> list[str]:
         "",
     ]
     for (table, quantity), group in result.residuals.groupby(["table", "quantity"], sort=False):
-        lines += [f"### `{table}`: {quantity} ({group['unit'].iloc[0]})", ""]
+        lines += [f"### {md(table, code=True)}: {quantity} ({group['unit'].iloc[0]})", ""]
         lines += markdown_table(_residual_view(group)) + [""]
     return lines
+
+
+def _note(note: str, spec: FitSpec) -> str:
+    """A note on the fit's data (`FitData.notes`: Markdown naming the spec's tables in code
+    spans) as it is where every table name sits in a code span as it is, else as text."""
+    if all(md(name, code=True) == f"`{name}`" for name in spec.tables):
+        return note
+    return md(note)
 
 
 def _data_table(result: FitResult) -> pd.DataFrame:
@@ -261,7 +270,7 @@ def point_table(result: FitResult) -> pd.DataFrame:
         }
         if other is not None:
             eta = other.efficiency(np.array([p.torque_nm]), np.array([p.speed_rpm * RPM]))[0]
-            row[f"{spec.report.compare_map} %"] = f"{100 * eta:.1f}"
+            row[f"{md(spec.report.compare_map)} %"] = f"{100 * eta:.1f}"
         rows.append({**row, "note": p.note})
     return pd.DataFrame(rows)
 
@@ -325,7 +334,7 @@ def region_table(result: FitResult) -> pd.DataFrame:
             row["data system"] = _range(100 * data.loc[inside, "measured"].to_numpy(float))
             row["data points"] = str(int(inside.sum()))
         if other is not None:
-            row[spec.report.compare_map or ""] = _range(100 * other.efficiency(tt, nn * RPM))
+            row[md(spec.report.compare_map or "")] = _range(100 * other.efficiency(tt, nn * RPM))
         rows.append({**row, "note": region.note})
     return pd.DataFrame(rows)
 
@@ -407,7 +416,7 @@ def draw_fit_contours(result: FitResult) -> Figure:
         _contour_pair(result, axes[row], eta_fe, "fe_motor_efficiency", "FE motor efficiency")
         row += 1
         _split_panels(result, axes[row], breakdown)
-    fig.suptitle(f"{result.spec.name}: measured (left) and fitted (right)", fontsize=10)
+    fig.suptitle(f"{plain(result.spec.name)}: measured (left) and fitted (right)", fontsize=10)
     return fig
 
 

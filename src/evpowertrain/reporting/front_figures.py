@@ -63,6 +63,13 @@ def topology_style(topo: str, known: Sequence[str] = ()) -> tuple[str, str]:
     return _SPARE_STYLES[i % len(_SPARE_STYLES)]
 
 
+def plain(text: object) -> str:
+    """A user's string (a study's name, a folder, a map's name) as matplotlib text that shows
+    it as it is: a `$` escaped, so that a pair of them is not read as mathtext (which would
+    fail to parse, or typeset, what lies between)."""
+    return str(text).replace("$", r"\$")
+
+
 def axis_label(name: str) -> str:
     m = METRICS[name]
     return f"{m.label} ({m.unit})"

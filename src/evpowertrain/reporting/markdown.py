@@ -6,6 +6,8 @@ comparison with a base run."""
 from __future__ import annotations
 
 import json
+import re
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +24,55 @@ from evpowertrain.reporting.comparison import (
 from evpowertrain.reporting.extension import ReportExtension
 from evpowertrain.reporting.optima import CASE_STUDY, OPTIMUM
 
+#: Characters with a meaning in Markdown inline text, written as the character they are
+#: (an HTML entity works in every Markdown, in a GFM table's cell too; a backslash escape is
+#: CommonMark's for the rest).
+_ENTITIES = {"&": "&amp;", "<": "&lt;", ">": "&gt;", "|": "&#124;"}
+_BACKSLASHED = set("\\`*[]~$#")
+#: What opens a block at the start of a line: a list item, a heading underline, a
+#: blockquote (`>` is always an entity), a numbered item ("1." or "1)").
+_BLOCK_START = re.compile(r"^(?:[-+=]|\d+(?=[.)]))")
+
+
+def md(value: object, *, code: bool = False) -> str:
+    """`value` (a user's string: a study's name or description, a case, a file name, a make,
+    a message quoting one) as Markdown that shows it as it is, wherever it goes in a line or a
+    table cell, and does nothing else: no raw HTML (`&`, `<`, `>` as entities), no way out
+    of a table cell (`|`) or a code span (backticks), no new block (every run of white space,
+    line breaks too, is one space; a list or heading marker at the start is escaped), no
+    emphasis, link, strikethrough or maths (`* _ [ ] ~ $` escaped, `_` where it is not
+    inside a word).
+
+    With `code`, as a code span (`` `paper` ``) where one holds it safely (no backtick and no
+    `|`, which a GFM table would split on), else as the plain text above."""
+    text = " ".join(str(value).split())
+    if code and text and "`" not in text and "|" not in text:
+        return f"`{text}`"
+    out = []
+    for i, char in enumerate(text):
+        if char in _ENTITIES:
+            out.append(_ENTITIES[char])
+        elif char in _BACKSLASHED or (char == "_" and not _inside_word(text, i)):
+            out.append("\\" + char)
+        else:
+            out.append(char)
+    escaped = "".join(out)
+    start = _BLOCK_START.match(escaped)
+    if start:
+        end = start.end()
+        escaped = escaped[:end] + "\\" + escaped[end:] if escaped[0].isdigit() else "\\" + escaped
+    return escaped
+
+
+def _text(value: object) -> object:
+    """A cell of a column of user strings: `md` of a string, anything else (NaN) as it is."""
+    return md(value) if isinstance(value, str) else value
+
+
+def _inside_word(text: str, i: int) -> bool:
+    """Is the character at `i` between two letters or digits (where `_` never emphasises)?"""
+    return 0 < i < len(text) - 1 and text[i - 1].isalnum() and text[i + 1].isalnum()
+
 
 def _fmt(value, digits: int = 2) -> str:
     if value is None or (isinstance(value, float) and not np.isfinite(value)) or value is pd.NA:
@@ -35,10 +86,14 @@ def _fmt(value, digits: int = 2) -> str:
     return str(value)
 
 
-def markdown_table(frame: pd.DataFrame) -> list[str]:
+def markdown_table(frame: pd.DataFrame, text: Sequence[str] = ()) -> list[str]:
     """`frame` (already formatted as text) as a Markdown table (pandas' `to_markdown` needs
-    the optional `tabulate`)."""
-    cells = frame.astype(str).map(lambda s: s.replace("|", "\\|").replace("\n", " "))
+    the optional `tabulate`); the cells of the columns `text` hold user strings, each written
+    by `md`."""
+    frame = frame.astype(str)
+    for column in text:
+        frame[column] = frame[column].map(md)
+    cells = frame.map(lambda s: s.replace("|", "\\|").replace("\n", " "))
     lines = ["| " + " | ".join(map(str, frame.columns)) + " |"]
     lines.append("| " + " | ".join("---" for _ in frame.columns) + " |")
     lines += ["| " + " | ".join(row) + " |" for row in cells.itertuples(index=False)]
@@ -58,9 +113,9 @@ def study_lines(study: Study) -> list[str]:
     """The study's title, description and definition: objectives, constraints, cycles, cases,
     topologies, algorithm and design bounds."""
     sense = {True: "maximised", False: "minimised"}
-    lines = [f"# Study `{study.name}`", ""]
-    if study.description:
-        lines += [study.description, ""]
+    lines = [f"# Study {md(study.name, code=True)}", ""]
+    if md(study.description):
+        lines += [md(study.description), ""]
     lines += ["## Study definition", ""]
     lines.append(
         "- **Objectives:** "
@@ -75,12 +130,17 @@ def study_lines(study: Study) -> list[str]:
         + "; every design must follow the cycles and reach 100 km/h"
     )
     lines.append(
-        f"- **Cycles:** energy over `{study.energy_cycle}`, range over `{study.range_cycle}`"
-        + (f", must also follow {', '.join(study.follow_cycles)}" if study.follow_cycles else "")
+        f"- **Cycles:** energy over {md(study.energy_cycle, code=True)}, range over "
+        f"{md(study.range_cycle, code=True)}"
+        + (
+            f", must also follow {', '.join(md(c) for c in study.follow_cycles)}"
+            if study.follow_cycles
+            else ""
+        )
     )
     lines.append(
         "- **Cases:** "
-        + "; ".join(f"`{c.name}` (payload {c.payload_kg:g} kg)" for c in study.cases)
+        + "; ".join(f"{md(c.name, code=True)} (payload {c.payload_kg:g} kg)" for c in study.cases)
     )
     lines.append(f"- **Topologies:** {', '.join(study.topologies)}; battery as `{study.battery}`")
     lines.append(
@@ -105,7 +165,7 @@ def study_lines(study: Study) -> list[str]:
         for t in study.topologies
         for v in study.space(t).variables
     ]
-    return lines + markdown_table(pd.DataFrame(bounds)) + [""]
+    return lines + markdown_table(pd.DataFrame(bounds), text=("topology",)) + [""]
 
 
 def fronts_lines(study: Study, fronts: pd.DataFrame, history: pd.DataFrame) -> list[str]:
@@ -135,7 +195,7 @@ def fronts_lines(study: Study, fronts: pd.DataFrame, history: pd.DataFrame) -> l
         "(`fronts.csv`); its hypervolume is on the study's normalised objectives "
         "(`hypervolume.csv`).",
         "",
-        *markdown_table(pd.DataFrame(rows)),
+        *markdown_table(pd.DataFrame(rows), text=("case", "topology")),
         "",
     ]
 
@@ -152,7 +212,8 @@ def optima_lines(
     lines = ["## Constrained optima", ""]
     infeasible_cs = case_study[~case_study["feasible"].astype(bool)]
     lines += [
-        f"- The {label} cannot complete its runs in `{r.case}` ({r.infeasible_reason}): it is "
+        f"- The {md(label)} cannot complete its runs in {md(r.case, code=True)} "
+        f"({md(r.infeasible_reason)}): it is "
         "shown without values and has no star in that case's figures."
         for r in infeasible_cs.itertuples(index=False)
     ]
@@ -196,15 +257,15 @@ def _optimum_lines(
                 "front kW": (
                     "cannot complete its runs: " if r["design"] == CASE_STUDY else "not found: "
                 )
-                + r["reason"]
+                + md(r["reason"])
             }
         )
         rows.append(
             {
-                "case": r["case"],
-                "design": r["topology"] if r["design"] == OPTIMUM else CASE_STUDY,
+                "case": md(r["case"]),
+                "design": md(r["topology"]) if r["design"] == OPTIMUM else CASE_STUDY,
                 **value,
-                "on a bound": f"**{r['on_bound']}**" if r["on_bound"] else "",
+                "on a bound": f"**{md(r['on_bound'])}**" if r["on_bound"] else "",
             }
         )
     lines += markdown_table(pd.DataFrame(rows).fillna(""))
@@ -216,7 +277,10 @@ def _optimum_lines(
             "bound in the study file and run again):",
             "",
         ]
-        lines += [f"- {r.case} {r.topology}: {r.on_bound}" for r in flagged.itertuples(index=False)]
+        lines += [
+            f"- {md(r.case)} {md(r.topology)}: {md(r.on_bound)}"
+            for r in flagged.itertuples(index=False)
+        ]
     if f"{col}_diff_pct" in table:
         diff = table.dropna(subset=[f"{col}_diff_pct"])
         named = diff["topology"].where(diff["design"] != CASE_STUDY, CASE_STUDY)
@@ -224,7 +288,7 @@ def _optimum_lines(
             "",
             f"{target.label} against the {ext.source}'s: "
             + "; ".join(
-                f"{name} {pct:+.1f} %"
+                f"{md(name)} {pct:+.1f} %"
                 for name, pct in zip(named, diff[f"{col}_diff_pct"], strict=True)
             )
             + ".",
@@ -236,18 +300,21 @@ def guideline_lines(guidelines: pd.DataFrame, ext: ReportExtension) -> list[str]
     """The best topology per objective set (`guidelines`), with the reference's beside it."""
     view = pd.DataFrame(
         {
-            "case": guidelines["case"],
-            "objectives": guidelines["objectives"],
-            "measure": guidelines["measure"],
-            "best": guidelines["best"] + " (" + guidelines["best_value"].map(_fmt4) + ")",
-            "runner-up": guidelines["runner_up"]
+            "case": guidelines["case"].map(_text),
+            "objectives": guidelines["objectives"].map(_text),
+            "measure": guidelines["measure"].map(_text),
+            "best": guidelines["best"].map(_text)
+            + " ("
+            + guidelines["best_value"].map(_fmt4)
+            + ")",
+            "runner-up": guidelines["runner_up"].map(_text)
             + " ("
             + guidelines["runner_up_value"].map(_fmt4)
             + ")",
             "margin %": guidelines["margin_pct"].map(lambda v: _fmt(v, 1)),
-            "ranking": guidelines["ranking"],
+            "ranking": guidelines["ranking"].map(_text),
             "best's front (on a bound)": [
-                f"{n}" + (f" (**{b}**)" if b else "")
+                f"{n}" + (f" (**{md(b)}**)" if b else "")
                 for n, b in zip(
                     guidelines["best_front_size"],
                     guidelines["best_on_bound"].fillna(""),
@@ -258,13 +325,14 @@ def guideline_lines(guidelines: pd.DataFrame, ext: ReportExtension) -> list[str]
     )
     if ext.best_column in guidelines:
         theirs = guidelines[ext.best_column].fillna("")
-        view[f"{ext.source}'s best"] = theirs
+        view[f"{ext.source}'s best"] = theirs.map(_text)
         view["agrees"] = [
             _fmt(bool(a)) if t else "" for a, t in zip(guidelines["agrees"], theirs, strict=True)
         ]
     single = guidelines[(guidelines["kind"] != "single") & (guidelines["best_front_size"] == 1)]
     notes = [
-        f"- {r.case} {r.objectives}: the best ({r.best}) has a front of one design, so these "
+        f"- {md(r.case)} {md(r.objectives)}: the best ({md(r.best)}) has a front of one "
+        "design, so these "
         "objectives do not conflict for it (its best design in one is also its best in the other)."
         for r in single.itertuples(index=False)
     ]
@@ -305,11 +373,12 @@ def figure_lines(figures: list[tuple[str, Path]]) -> list[str]:
 
 
 def figure_block(caption: str, path: Path) -> list[str]:
-    """A figure's PNG with its caption and a link to its SVG twin."""
+    """A figure's PNG with its caption (text, which may name a case: `md`) and a link to its
+    SVG twin."""
     return [
-        f"![{caption}]({path.name})",
+        f"![{md(caption)}]({path.name})",
         "",
-        f"*{caption}* ([SVG]({path.with_suffix('.svg').name}))",
+        f"*{md(caption)}* ([SVG]({path.with_suffix('.svg').name}))",
         "",
     ]
 
@@ -317,7 +386,8 @@ def figure_block(caption: str, path: Path) -> list[str]:
 def no_feasible_lines(no_feasible: dict[str, str]) -> list[str]:
     """The runs that found no feasible design ({"case topology": why})."""
     lines = ["## Runs with no feasible design", ""]
-    return lines + [f"- **{key}**: {message}" for key, message in no_feasible.items()] + [""]
+    items = [f"- **{md(key)}**: {md(message)}" for key, message in no_feasible.items()]
+    return lines + items + [""]
 
 
 def sweep_lines(sweep: pd.DataFrame) -> list[str]:
@@ -334,7 +404,7 @@ def sweep_lines(sweep: pd.DataFrame) -> list[str]:
         "Hypervolume of the optimised front and of the dense full-factorial reference "
         "(`evpt sweep`) on the same normalisation.",
         "",
-        *markdown_table(view),
+        *markdown_table(view, text=("case", "topology")),
         "",
     ]
 
@@ -426,7 +496,7 @@ def moved_sentence(row: pd.Series, study: Study) -> str:
     """How one topology's front moved in one case (a `comparison_table` row): 'SM-SA unladen:
     hypervolume -12.3 %, quickest 0-100 km/h 3.13 -> 5.60 s, least energy 16.17 -> 16.40
     kWh/100 km', the objectives by the size of their change, largest first."""
-    head = f"{row['topology']} {row['case']}: "
+    head = f"{md(row['topology'])} {md(row['case'])}: "
     sizes = int(row["front_size_base"]), int(row["front_size_this"])
     if sizes == (0, 0):
         return head + "no feasible design in either run."
@@ -462,10 +532,11 @@ def comparison_lines(study: Study, comparison: Comparison) -> list[str]:
     base, shared, table = comparison.base, comparison.shared, comparison.table
     rc = study.range_cycle
     lines = [
-        f"## Compared with {base.study.name} (`{base.folder}`)",
+        f"## Compared with {md(base.study.name)} ({md(base.folder, code=True)})",
         "",
-        f"This run beside the base run saved in `{base.folder}` (study `{base.study.name}`), in "
-        f"the cases ({', '.join(shared.cases)}) and topologies ({', '.join(shared.topologies)}) "
+        f"This run beside the base run saved in {md(base.folder, code=True)} (study "
+        f"{md(base.study.name, code=True)}), in the cases ({', '.join(map(md, shared.cases))}) "
+        f"and topologies ({', '.join(map(md, shared.topologies))}) "
         "both have: each value is the base run's -> this run's, with the change in % of the "
         f"base (`{COMPARISON_FILE}` also has this - base). The hypervolume is of each front in "
         f"the objectives ({', '.join(study.objectives)}), "
@@ -478,7 +549,7 @@ def comparison_lines(study: Study, comparison: Comparison) -> list[str]:
         "",
     ]
     left_out = [
-        f"{kind} {name} ({where})"
+        f"{kind} {md(name)} ({where})"
         for kind, here, there in (
             ("case", [c.name for c in study.cases], [c.name for c in base.study.cases]),
             ("topology", study.topologies, base.study.topologies),
@@ -491,7 +562,7 @@ def comparison_lines(study: Study, comparison: Comparison) -> list[str]:
     if comparison.changes:
         lines += ["Settings of this study that differ from the base study's:", ""]
         lines += [
-            f"- `{key}`: {_setting(before)} -> {_setting(now)}"
+            f"- {md(key, code=True)}: {_setting(before)} -> {_setting(now)}"
             for key, before, now in comparison.changes
         ]
     else:
@@ -503,8 +574,8 @@ def comparison_lines(study: Study, comparison: Comparison) -> list[str]:
     rows = []
     for _, r in table.iterrows():
         row = {
-            "case": r["case"],
-            "topology": r["topology"],
+            "case": md(r["case"]),
+            "topology": md(r["topology"]),
             "front designs": _moved(r, "front_size", 0),
             "hypervolume": _moved(r, "hypervolume", 4),
         }
@@ -522,12 +593,15 @@ def comparison_lines(study: Study, comparison: Comparison) -> list[str]:
         target = METRICS[optimum.minimise]
         rule = " and ".join(c.describe(rc) for c in optimum.constraints) or "nothing"
         goal = "maximum" if target.maximise else "minimum"
-        lines += [f"`{optimum.name}`: {goal} {target.label.lower()} subject to {rule}.", ""]
+        lines += [
+            f"{md(optimum.name, code=True)}: {goal} {target.label.lower()} subject to {rule}.",
+            "",
+        ]
         variables = [v for v in _VARIABLES if f"{optimum.name}_{v}_base" in table]
         rows = []
         for _, r in table.iterrows():
             found = bool(r[f"{optimum.name}_found_base"]), bool(r[f"{optimum.name}_found_this"])
-            row = {"case": r["case"], "topology": r["topology"]}
+            row = {"case": md(r["case"]), "topology": md(r["topology"])}
             if not any(found):
                 row[f"{target.name} {target.unit}"] = "not found in either run"
             else:
@@ -544,13 +618,13 @@ def comparison_lines(study: Study, comparison: Comparison) -> list[str]:
     changed = guides[guides["changed"].astype(bool)]
     view = pd.DataFrame(
         {
-            "case": guides["case"],
-            "objectives": guides["objectives"],
-            "best in the base run": guides["best_base"],
-            "best in this run": guides["best_this"],
+            "case": guides["case"].map(_text),
+            "objectives": guides["objectives"].map(_text),
+            "best in the base run": guides["best_base"].map(_text),
+            "best in this run": guides["best_this"].map(_text),
             "changed": guides["changed"].map(lambda c: "**yes**" if c else "no"),
-            "ranking in the base run": guides["ranking_base"],
-            "ranking in this run": guides["ranking_this"],
+            "ranking in the base run": guides["ranking_base"].map(_text),
+            "ranking in this run": guides["ranking_this"].map(_text),
         }
     )
     lines += [
@@ -565,7 +639,7 @@ def comparison_lines(study: Study, comparison: Comparison) -> list[str]:
     if len(changed):
         lines += ["Changed:", ""]
         lines += [
-            f"- {case} {objectives}: {before or 'none'} -> {now or 'none'}"
+            f"- {md(case)} {md(objectives)}: {md(before or 'none')} -> {md(now or 'none')}"
             for case, objectives, before, now in zip(
                 changed["case"],
                 changed["objectives"],
@@ -583,4 +657,4 @@ def comparison_lines(study: Study, comparison: Comparison) -> list[str]:
 
 def _setting(value) -> str:
     text = json.dumps(value, sort_keys=True)
-    return f"`{text}`" if len(text) <= 120 else f"`{text[:117]}...`"
+    return md(text if len(text) <= 120 else f"{text[:117]}...", code=True)

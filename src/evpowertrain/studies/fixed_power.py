@@ -18,6 +18,7 @@ from evpowertrain.model.design import DesignBatch, default_design
 from evpowertrain.model.topology import PRESETS, AxleDrive, topology
 from evpowertrain.model.vehicle import Vehicle
 from evpowertrain.reporting.map_figures import operating_points_figure
+from evpowertrain.reporting.markdown import md
 
 #: Paper, Table 4: machines and powertrain mass difference from the LEAF (kg).
 PAPER_TABLE4 = {
@@ -304,10 +305,10 @@ def envelope_markdown(envelopes: pd.DataFrame) -> str:
         t = dict(zip(rows["topology"], rows["accel_0_100_s"], strict=True))
         failing = rows.loc[~rows["follows_cadc"], "topology"].tolist()
         lines.append(
-            f"| {label} | `{rows['map'].iloc[0]}` | "
+            f"| {md(label)} | {md(rows['map'].iloc[0], code=True)} | "
             + " | ".join(f"{t[name]:.2f}" for name in PAPER_TABLE5)
             + f" | {rows['mean_abs_accel_diff_s'].iloc[0]:.2f} | "
-            + ("yes" if not failing else "no: " + ", ".join(failing))
+            + ("yes" if not failing else "no: " + ", ".join(map(md, failing)))
             + f" | {rows['smallest_sm_sa_kw'].iloc[0]:.1f} / "
             + f"{rows['smallest_sm_sa_kw_cadc130'].iloc[0]:.1f} |"
         )
@@ -336,7 +337,7 @@ def summary_markdown(
     lines = [
         "# Fixed-power comparison (paper Tables 4 and 5)",
         "",
-        f"Vehicle: {vehicle.name}. Cycle: CADC = urban + rural + motorway 150 km/h "
+        f"Vehicle: {md(vehicle.name)}. Cycle: CADC = urban + rural + motorway 150 km/h "
         f"({load_cycle('cadc').distance_km:.2f} km); range over the NEDC.",
         "",
         "## Table 4: machines and powertrain mass difference from the case study (kg)",
@@ -353,7 +354,7 @@ def summary_markdown(
             return f"{n} x {row[f'{prefix}_kw']:g} kW at {row[f'{prefix}_machine_mass_kg']:.2f} kg"
 
         lines.append(
-            f"| {r.topology} | {axle('front')} | {axle('rear')} | {r.transmission} | "
+            f"| {md(r.topology)} | {axle('front')} | {axle('rear')} | {md(r.transmission)} | "
             f"{r.mass_diff_kg:+.2f} | {r.paper_mass_diff_kg:+.2f} |"
         )
     lines += [
@@ -366,7 +367,7 @@ def summary_markdown(
     ]
     for _, r in t5.iterrows():
         lines.append(
-            f"| {r.topology} | {r.mass_kg:.1f} ({r.paper_mass_kg:g}) | {r.accel_0_100_s:.2f} "
+            f"| {md(r.topology)} | {r.mass_kg:.1f} ({r.paper_mass_kg:g}) | {r.accel_0_100_s:.2f} "
             f"({r.paper_accel_0_100_s:g}) | {r.cost_usd:.0f} ({r.paper_cost_usd:g}) | "
             f"{r.energy_kwh_per_100km:.2f} ({r.paper_energy_kwh_per_100km:g}) | "
             f"{'yes' if r.within_tolerance else 'NO'} |"

@@ -36,7 +36,7 @@ from evpowertrain.model import sizing
 from evpowertrain.model.cycles import load_cycle
 from evpowertrain.model.vehicle import load_vehicle
 from evpowertrain.reporting.front_figures import save
-from evpowertrain.reporting.markdown import markdown_table
+from evpowertrain.reporting.markdown import markdown_table, md
 
 CYCLES = {CITY: "udds", HIGHWAY: "hwfet"}
 RESULT_COLUMNS = (
@@ -336,7 +336,7 @@ def targets_markdown(
         mae = float(row.mean_absolute_error_percent)  # type: ignore[arg-type]
         ok = bool(np.isfinite(mae) and mae <= TARGET_ERROR_PERCENT)
         lines.append(
-            f"- {row.test} mean absolute error: {mae:.2f} %, target <= "
+            f"- {md(row.test)} mean absolute error: {mae:.2f} %, target <= "
             f"{TARGET_ERROR_PERCENT:g} %: {verdict(ok)}"
         )
     by_config = results.groupby("config_id").agg(
@@ -371,7 +371,8 @@ def report_markdown(
     lines = [
         "# Validation against EPA dynamometer tests",
         "",
-        f"Test car list: `{cars.source}`. {n_ok} of {n_all} vehicle configurations simulated "
+        f"Test car list: {md(cars.source, code=True)}. {n_ok} of {n_all} vehicle configurations "
+        "simulated "
         f"({100.0 * n_ok / n_all:.0f} %); {len(cars.excluded)} excluded (below), "
         f"{len(cars.notes)} notes on the data (`notes.csv`). Rules: docs/validation.md.",
         "",
@@ -381,7 +382,7 @@ def report_markdown(
         "",
         "## Fleet parameters",
         "",
-        f"{'Fitted on this file' if 'simulations' in fit else 'Fixed'}: {fit.get('method')}."
+        f"{'Fitted on this file' if 'simulations' in fit else 'Fixed'}: {md(fit.get('method'))}."
         + (f" {fit['simulations']} simulations of the fleet." if "simulations" in fit else ""),
         "",
         *markdown_table(
@@ -397,13 +398,13 @@ def report_markdown(
         "",
     ]
     if fit.get("at_bound"):
-        lines += [f"At a bound of the fit: {', '.join(fit['at_bound'])}.", ""]
+        lines += [f"At a bound of the fit: {', '.join(map(md, fit['at_bound']))}.", ""]
     if rules.describe():
         lines += [" ".join(rules.describe()), ""]
     lines += [
         "## Errors",
         "",
-        *markdown_table(_formatted(summary)),
+        *markdown_table(_formatted(summary), text=("test", "worst_config_id")),
         "",
         *targets_markdown(n_ok, n_all, results, summary),
         "",
@@ -415,7 +416,7 @@ def report_markdown(
         "belongs to one make (its machines, drive and auxiliary loads): every car shares one "
         "model of those.",
         "",
-        *markdown_table(_formatted(makes)),
+        *markdown_table(_formatted(makes), text=("make", "test")),
         "",
         "## Largest errors",
         "",
@@ -430,14 +431,18 @@ def report_markdown(
         "simulated_wall_kwh_per_100km",
         "error_percent",
     ]
-    lines += [*(markdown_table(_formatted(worst[columns])) if len(worst) else ["None."]), ""]
+    worst_lines = markdown_table(_formatted(worst[columns]), text=("config_id", "test"))
+    lines += [*(worst_lines if len(worst) else ["None."]), ""]
     infeasible = results[~results["feasible"]]
     if len(infeasible):
         lines += ["## Designs that cannot follow a test", ""]
-        lines += [*markdown_table(infeasible[["config_id", "test", "infeasible_reason"]]), ""]
+        columns = ["config_id", "test", "infeasible_reason"]
+        lines += [*markdown_table(infeasible[columns], text=columns), ""]
     lines += ["## Excluded configurations", ""]
     lines += (
-        markdown_table(cars.excluded[["config_id", "reason"]]) if len(cars.excluded) else ["None."]
+        markdown_table(cars.excluded[["config_id", "reason"]], text=("config_id", "reason"))
+        if len(cars.excluded)
+        else ["None."]
     )
     lines.append("")
     return "\n".join(lines)
