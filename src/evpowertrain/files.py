@@ -140,10 +140,74 @@ def write_text(path: str | Path, text: str) -> Path:
     return write_bytes(path, text.encode("utf-8"))
 
 
+#: A text cell that a spreadsheet would run as a formula (OWASP, "CSV Injection"): it starts
+#: with = + - @, a tab or a carriage return, after any `'` (so that a cell that starts with `'`
+#: and then one of those is told apart from one that `neutralise_cell` wrote).
+_FORMULA = re.compile(r"'*[=+\-@\t\r]")
+#: A plain number ("-0.5", "+1e3") starts with + or - but runs nothing: left as it is.
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+
+
+def neutralise_cell(value: object) -> object:
+    """A text cell as `write_csv` writes it: with a `'` before it if a spreadsheet would run
+    it as a formula (`_FORMULA`; a plain number is not one), which makes the spreadsheet
+    show it as text; any other value as it is. `restore_cell` undoes it."""
+    if isinstance(value, str) and _FORMULA.match(value) and not _NUMBER.fullmatch(value):
+        return "'" + value
+    return value
+
+
+def restore_cell(value: object) -> object:
+    """A cell as it was before `neutralise_cell` (the exact inverse: a cell it did not change
+    is left as it is)."""
+    if isinstance(value, str) and value[:1] == "'":
+        rest = value[1:]
+        if _FORMULA.match(rest) and not _NUMBER.fullmatch(rest):
+            return rest
+    return value
+
+
+def _cells(table: pd.DataFrame, change: Callable[[object], object]) -> pd.DataFrame:
+    """`table` with `change` applied to its column names and to every cell of its text
+    columns and text index; `table` itself where that changes nothing."""
+    import pandas as pd
+
+    def text(values: pd.Index | pd.Series) -> bool:
+        return values.dtype == object or isinstance(values.dtype, pd.StringDtype)
+
+    changed = {}
+    for i in range(table.shape[1]):
+        column = table.iloc[:, i]
+        if text(column):
+            values = column.map(change)
+            if not values.equals(column):
+                changed[i] = values
+    names = [change(c) for c in table.columns]
+    index = table.index.map(change) if text(table.index) else table.index
+    if not changed and names == list(table.columns) and index.equals(table.index):
+        return table
+    out = table.copy()
+    for i, values in changed.items():
+        out.isetitem(i, values.array)
+    out.columns = pd.Index(names)
+    out.index = index
+    return out
+
+
 def write_csv(path: str | Path, table: pd.DataFrame, **to_csv) -> Path:
-    """Write a table as CSV (no index unless asked; pandas' `to_csv` options) atomically."""
+    """Write a table as CSV (no index unless asked; pandas' `to_csv` options) atomically.
+    Every text cell (and column name) that a spreadsheet would run as a formula is written
+    with a `'` before it (`neutralise_cell`); `read_csv` takes it off again."""
     to_csv.setdefault("index", False)
-    return write_text(path, table.to_csv(**to_csv))
+    return write_text(path, _cells(table, neutralise_cell).to_csv(**to_csv))
+
+
+def read_csv(path: str | Path, **read_csv) -> pd.DataFrame:
+    """A CSV that `write_csv` wrote (pandas' `read_csv` options), its text cells and column
+    names as they were before it neutralised them (`restore_cell`). The errors are pandas'."""
+    import pandas as pd
+
+    return _cells(pd.read_csv(path, **read_csv), restore_cell)
 
 
 def remove_temporaries(folder: str | Path) -> list[Path]:

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from evpowertrain import files
 from evpowertrain.errors import EvptError, invalid, kind_of, read_json
 from evpowertrain.optimisation.study import Study, study_from_dict
 
@@ -158,9 +159,10 @@ def _json(out: Path, name: str) -> object:
 
 
 def _csv(path: Path, **read_csv) -> pd.DataFrame:
-    """A table of a results folder; a malformed (hand-edited) file is a one-line error."""
+    """A table of a results folder, its text cells as they were before `files.write_csv`
+    neutralised them; a malformed (hand-edited) file is a one-line error."""
     try:
-        return pd.read_csv(path, **read_csv)
+        return files.read_csv(path, **read_csv)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise _unreadable(path.parent, exc) from None
     except (ValueError, OverflowError) as exc:  # a word where a type was asked for

@@ -16,6 +16,7 @@ import pandas as pd
 from matplotlib.colors import to_hex
 
 from evpowertrain.errors import EvptError
+from evpowertrain import files
 from evpowertrain.reporting.front_figures import topology_style
 
 #: How a CSV of a results folder spells a boolean (pandas writes True/False).
@@ -69,7 +70,8 @@ def read_table(
     flags: Sequence[str] = (),
     rows: bool = True,  # noqa: FBT001, FBT002 (must it have rows)
 ) -> pd.DataFrame:
-    """The CSV `path` with at least `columns`: those of `text` as str ("" where empty), those
+    """The CSV `path` (as `files.write_csv` wrote it: text cells it neutralised are read as they
+    were) with at least `columns`: those of `text` as str ("" where empty), those
     of `flags` as bool, every other one of `columns` as float (NaN where empty). An
     `EvptError` if it cannot be read, lacks a column, has a word where a number belongs, or
     (with `rows`) has no rows."""
@@ -77,7 +79,7 @@ def read_table(
     if not ends_with_line_break(path):
         raise unreadable(path, "it is cut off (no line break at its end): half-written?")
     try:
-        table = pd.read_csv(path, dtype=words, keep_default_na=False, na_values=[""])
+        table = files.read_csv(path, dtype=words, keep_default_na=False, na_values=[""])
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise unreadable(path, str(exc)) from None
     except (ValueError, OverflowError) as exc:
