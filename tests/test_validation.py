@@ -477,8 +477,15 @@ def test_parameters_file_may_be_the_bare_parameters(tmp_path):
 
 def test_parameters_json_keeps_where_they_were_fitted(tmp_path):
     path = tmp_path / "p.json"
-    path.write_text(fleet_parameters.parameters_json(PARAMETERS, "2022.csv", {"method": "m"}))
+    text = fleet_parameters.parameters_json(PARAMETERS, "2022.csv", {"method": "m"}, fitted=True)
+    path.write_text(text)
+    assert json.loads(text)["fitted"] is True
     assert fleet_parameters.read_parameters(path) == (PARAMETERS, "2022.csv")
+    # values not a fit's say where nothing was fitted, and claim no fit
+    text = fleet_parameters.parameters_json(PARAMETERS, None, {"method": "fixed"}, fitted=False)
+    assert "fitted" not in json.loads(text) and json.loads(text)["fitted_on"] is None
+    path.write_text(text)
+    assert fleet_parameters.read_parameters(path) == (PARAMETERS, None)
 
 
 def test_a_row_no_vehicle_can_be_built_from_is_infeasible_with_its_reason(configurations):
@@ -494,11 +501,12 @@ def test_a_row_no_vehicle_can_be_built_from_is_infeasible_with_its_reason(config
     assert table[table["config_id"] == MODEL_3_RWD]["feasible"].all()
 
 
-def test_a_list_no_car_of_which_follows_the_tests_still_gets_its_report(
+def test_a_list_no_car_of_which_follows_the_tests_is_refused_with_the_first_reason(
     epa, configurations, tmp_path
 ):
     # Axle ratio 60 and no N/V: the LEAF's machine would pass its top speed at 23 km/h, so it
-    # follows neither test; the summary has no numbers and the report says n/a, no traceback.
+    # follows neither test: with fixed parameters too there is nothing to compare (a summary
+    # of NaN), so the run is refused with that reason, and writes nothing.
     from evpowertrain.fleet.epa import TestCarList
 
     cars = configurations.loc[[LEAF]].copy()
@@ -506,10 +514,18 @@ def test_a_list_no_car_of_which_follows_the_tests_still_gets_its_report(
     cars["axle_ratio"] = 60.0
     listed = TestCarList("one.csv", cars, pd.DataFrame(), pd.DataFrame())
     fixed = (PARAMETERS, None, "mine.json")
-    result = validation.run(tmp_path / "out", listed, fixed)
-    assert not result.results["feasible"].any()
-    assert "machine speed" in result.results["infeasible_reason"].iloc[0]
-    assert "n/a" in result.report and "**missed**" in result.report
+    with pytest.raises(EvptError) as info:
+        validation.run(tmp_path / "out", listed, fixed)
+    message = str(info.value)
+    assert message.startswith(
+        "test car list one.csv: no configuration can be simulated with those of mine.json "
+        f"(1 configuration; the first, {LEAF}, city: "
+    )
+    assert "machine speed" in message and "\n" not in message
+    assert not (tmp_path / "out" / "parameters.json").exists()
+    with pytest.raises(EvptError, match="no configuration can be simulated at the fit's start"):
+        validation.run(tmp_path / "fit", listed)
+    assert not (tmp_path / "fit" / "parameters.json").exists()
 
 
 @pytest.mark.parametrize(
@@ -561,3 +577,146 @@ def test_bad_input_is_one_line_exit_2(epa, tmp_path, capsys, case, needle):
 def _write_json(path, doc):
     path.write_text(json.dumps(doc))
     return str(path)
+
+
+# Failed or foreign data: nothing that is not a fit's is ever written or taken as fitted.
+
+
+def _nothing_written(out):
+    return not out.exists() or not any(p.name != ".evpt.lock" for p in out.rglob("*"))
+
+
+@pytest.mark.parametrize(
+    ("column", "value", "needle"),
+    [
+        ("Equivalent Test Weight (lbs.)", "50", "body.kerb_mass_kg = 22.6796 is not allowed"),
+        ("Rated Horsepower", "1e12", "machine_kw[0][front] = 7.457e+11 is not allowed"),
+    ],
+)
+def test_a_list_no_car_of_which_can_be_simulated_exits_2_with_the_first_reason(
+    epa, tmp_path, capsys, column, value, needle
+):
+    """Before: exit 0, MAE nan, the fit's start values printed as "fitted" and written to
+    parameters.json as a fit's, which --parameters then took."""
+    leaf = rows(epa, "LEAF", "KWB115", 0)
+    leaf[column] = value
+    vehicles = write(tmp_path / "cars.csv", leaf)
+    out = tmp_path / "out"
+    capsys.readouterr()
+    assert run(["study", "validation", "--out", str(out), "--vehicles", vehicles]) == 2
+    printed, err = capsys.readouterr()
+    assert err.startswith(
+        "error: test car list " + vehicles + ": no configuration can be simulated at the fit's "
+        f"start values (1 configuration; the first, {LEAF}, city: no vehicle: "
+    )
+    assert needle in err and err.count("\n") == 1 and "fitted" not in printed
+    assert _nothing_written(out)
+
+
+def test_a_fit_needs_more_test_results_than_parameters(epa, tmp_path, capsys):
+    # One car, two tests: three parameters would be fitted to two numbers.
+    vehicles = write(tmp_path / "cars.csv", rows(epa, "LEAF", "KWB115", 0))
+    out = tmp_path / "out"
+    assert run(["study", "validation", "--out", str(out), "--vehicles", vehicles]) == 2
+    err = capsys.readouterr().err
+    assert (
+        ": 2 test results that follow their test is not allowed: the fit of 3 fleet parameters "
+        "needs at least 4" in err
+    )
+    assert _nothing_written(out)
+
+
+def test_a_parameter_no_car_moves_is_not_fitted(configurations):
+    # Every machine rated as the map (80 kW): losses x (P / 80 kW)^(beta - 1) is 1 whatever
+    # beta is, so the fit would give its start value, 0.75, as fitted.
+    fleet = cars(configurations, LEAF, MODEL_3_RWD)
+    fleet["rated_power_kw"] = test_car.load_motor_map(test_car.MACHINE_MAP).rated_power_kw
+    with pytest.raises(EvptError, match="the test cars do not determine loss_size_exponent"):
+        validation.fit_parameters(fleet)
+
+
+def test_a_fit_that_does_not_converge_gives_no_parameters(configurations, monkeypatch):
+    from scipy.optimize import OptimizeResult
+
+    fleet = cars(configurations, LEAF, MODEL_3_RWD)
+    stopped = OptimizeResult(
+        x=fleet_parameters.START.as_array(), status=0, message="max_nfev reached", jac=np.eye(3)
+    )
+    monkeypatch.setattr(validation, "least_squares", lambda f, x0, **kw: (f(x0), stopped)[1])
+    with pytest.raises(EvptError, match=r"did not converge in 1 simulations \(max_nfev reached\)"):
+        validation.fit_parameters(fleet)
+
+
+def test_a_fits_parameters_say_so_and_evaluate_other_cars(epa, tmp_path, capsys):
+    """parameters.json of a fit says `"fitted": true` and the list; --parameters takes it,
+    and the run that evaluates them with it says whose fit they are."""
+    vehicles = write(tmp_path / "fit.csv", rows(epa, "LEAF", "KWB115", 0), rows(epa, "Model 3 RWD"))
+    fit = tmp_path / "fit"
+    assert run(["study", "validation", "--out", str(fit), "--vehicles", vehicles]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "fleet parameters (fitted)" in printed
+    doc = json.loads((fit / "parameters.json").read_text())
+    assert doc["fitted"] is True and doc["fitted_on"] == vehicles and doc["fit"]["simulations"]
+    others = write(tmp_path / "others.csv", rows(epa, "Model Y AWD"))
+    again = tmp_path / "again"
+    args = ["--vehicles", others, "--parameters", str(fit / "parameters.json")]
+    assert run(["study", "validation", "--out", str(again), *args]) == 0
+    assert "fleet parameters (fixed)" in " ".join(capsys.readouterr().out.split())
+    doc = json.loads((again / "parameters.json").read_text())
+    assert doc["fitted"] is True and doc["fitted_on"] == vehicles
+    assert doc["fit"]["method"] == f"fixed, read from {fit / 'parameters.json'}"
+
+
+def _fitted(**changes):
+    doc = {"parameters": PARAMETERS.model_dump(), "fitted": True, "fitted_on": "2022.csv"}
+    doc["fit"] = {"method": "m", "simulations": 40}
+    for key, value in changes.items():
+        if key in FleetParameters.model_fields:
+            doc["parameters"][key] = value
+        elif value is None:
+            del doc[key]
+        else:
+            doc[key] = value
+    return json.dumps(doc)
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        (
+            _fitted(fitted=False),
+            "p.json: fitted = false is not allowed: true (the values of a fit)",
+        ),
+        (_fitted(fitted="yes"), "p.json: fitted = 'yes' is not allowed: true"),
+        (_fitted(fitted_on=None), "p.json: fitted_on = None is not allowed: the test car list"),
+        (_fitted(fitted_on=""), "p.json: fitted_on = '' is not allowed: the test car list"),
+        (
+            _fitted(auxiliary_power_w=2500.0),
+            "p.json: auxiliary_power_w = 2500 is not allowed: 0 to 2000, the bounds of the fit",
+        ),
+        (
+            _fitted(charger_efficiency=0.55),
+            "p.json: charger_efficiency = 0.55 is not allowed: 0.6 to 1, the bounds of the fit",
+        ),
+        (_fitted(status="failed"), "p.json: key = 'status' is not allowed: one of parameters,"),
+        (
+            '{"parameters": {"charger_efficiency": 0.9, "auxiliary_power_w": 450.0, '
+            '"loss_size_exponent": 0.6, "auxiliary_power_w": 5.0}}',
+            "fleet parameters p.json = \"key 'auxiliary_power_w' twice\" is not allowed: each key "
+            "once",
+        ),
+        ('{"charger_efficiency": NaN}', "charger_efficiency = NaN is not allowed"),
+    ],
+)
+def test_parameters_that_are_not_a_fits_are_refused(epa, tmp_path, capsys, text, needle):
+    """A file that says its values were not fitted, or says they were and holds what no fit
+    gives (no list, a value beyond the fit's bounds), or gives a key twice (JSON keeps the
+    last), is no --parameters: exit 2, one line, nothing written."""
+    (tmp_path / "p.json").write_text(text)
+    vehicles = write(tmp_path / "cars.csv", rows(epa, "LEAF", "KWB115", 0))
+    out = tmp_path / "out"
+    args = ["--out", str(out), "--vehicles", vehicles, "--parameters", str(tmp_path / "p.json")]
+    assert run(["study", "validation", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1 and needle in err, err
+    assert not out.exists()

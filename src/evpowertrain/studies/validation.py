@@ -123,6 +123,28 @@ def _row(car, test, wall, battery, feasible, reason, gear_rule="", drag_share=ma
     }
 
 
+#: The fewest test results (configuration x test) that follow their test which the fit of
+#: the three fleet parameters takes: more than it has parameters (docs/validation.md).
+MIN_FIT_RESULTS = 4
+
+
+def check_simulated(results: pd.DataFrame, when: str) -> None:
+    """Refuse `results` (`simulate_fleet`'s rows) in which no configuration follows any test
+    (no vehicle can be built from any, or none follows its test): there is nothing to compare
+    with the measured energy. The error gives the first configuration's reason."""
+    if results["feasible"].any():
+        return
+    if results.empty:
+        raise EvptError(f"no configuration can be simulated {when}: the list has none")
+    first = results.iloc[0]
+    configurations = results["config_id"].nunique()
+    raise EvptError(
+        f"no configuration can be simulated {when} ({configurations} configuration"
+        f"{'s' if configurations != 1 else ''}; the first, {first['config_id']}, "
+        f"{first['test']}: {first['infeasible_reason']})"
+    )
+
+
 def fit_parameters(
     cars: pd.DataFrame,
     rules: BuildRules = DEFAULT_RULES,
@@ -131,7 +153,12 @@ def fit_parameters(
     """The fleet parameters that minimise the squared relative errors of every configuration's
     city and highway wall energy, 100 % for a test the design cannot follow (scipy's bounded
     trust-region least squares, from `parameters.START`); and what the fit did (a dict for
-    parameters.json)."""
+    parameters.json).
+
+    An `EvptError`, and no parameters, when the fit cannot fix them: no test result follows
+    its test at the start values (the message gives the first configuration's reason), fewer
+    than `MIN_FIT_RESULTS` do, a parameter changes no residual (every machine of the rating
+    of the map leaves beta without effect), or the solver stops before it converges."""
     step = progress or (lambda message: None)
     calls = [0]
 
@@ -139,6 +166,16 @@ def fit_parameters(
         calls[0] += 1
         step(f"fitting the fleet parameters: simulation {calls[0]}")
         table = simulate_fleet(cars, FleetParameters.from_array(x), rules)
+        if calls[0] == 1:  # at the start values, before the solver moves them
+            check_simulated(table, "at the fit's start values")
+            followed = int(table["feasible"].sum())
+            if followed < MIN_FIT_RESULTS:
+                raise EvptError(
+                    f"{followed} test results that follow their test is not allowed: the fit "
+                    f"of {len(BOUNDS[0])} fleet parameters needs at least {MIN_FIT_RESULTS} "
+                    "(say, two configurations over both tests); add cars, or evaluate these "
+                    "with --parameters"
+                )
         error = table["error_percent"].to_numpy() / 100.0
         # A test the design cannot follow counts as a 100 % error, so that no parameter set
         # gains by making a car fail.
@@ -155,6 +192,22 @@ def fit_parameters(
         xtol=1e-4,
         ftol=1e-6,
     )
+    if fit.status <= 0:  # -1: bad input; 0: out of evaluations
+        raise EvptError(
+            f"the fit of the fleet parameters did not converge in {calls[0]} simulations "
+            f"({fit.message}): its values are not a fit's"
+        )
+    unmoved = [
+        name
+        for name, column in zip(FleetParameters.model_fields, fit.jac.T, strict=True)
+        if not np.any(column)
+    ]
+    if unmoved:
+        raise EvptError(
+            f"the test cars do not determine {unmoved[0]}: no residual changes with it (e.g. "
+            "beta, when every machine has the map's rating); add cars, or evaluate with "
+            "--parameters"
+        )
     parameters = FleetParameters.from_array(fit.x)
     info = {
         "method": "scipy.optimize.least_squares (trf), relative errors of city and highway",
@@ -274,7 +327,10 @@ def run(
     """Fit the fleet parameters on the test car list `cars` (`read_test_car_list`), or take
     `fixed` ones (parameters, the list they were fitted on, the file they came from:
     `parameters.read_parameters` and its path), simulate every configuration and write the
-    tables, figure and report to `out_dir`, locked for the run."""
+    tables, figure and report to `out_dir`, locked for the run. An `EvptError`, and nothing
+    written, when no configuration can be simulated (with the first one's reason) or the
+    fit cannot fix the parameters (`fit_parameters`): no values are ever written as fitted
+    that a fit did not make."""
     step = progress or (lambda message: None)
     if cars.configurations.empty:
         first = cars.excluded["reason"].iloc[0] if len(cars.excluded) else "no rows"
@@ -285,13 +341,21 @@ def run(
     out_dir = atomic.output_folder(out_dir, field="--out")
     with atomic.folder_lock(out_dir):
         if fixed is None:
-            parameters, fit = fit_parameters(cars.configurations, rules, step)
+            try:
+                parameters, fit = fit_parameters(cars.configurations, rules, step)
+            except EvptError as exc:
+                raise EvptError(f"test car list {cars.source}: {exc}") from None
             fitted_on: str | None = str(cars.source)
         else:
             parameters, fitted_on, origin = fixed
             fit = {"method": f"fixed, read from {origin}", "evaluated_on": str(cars.source)}
         step("simulating every configuration with the fleet parameters")
         results = simulate_fleet(cars.configurations, parameters, rules)
+        where = "with the fitted parameters" if fixed is None else f"with those of {origin}"
+        try:
+            check_simulated(results, where)
+        except EvptError as exc:
+            raise EvptError(f"test car list {cars.source}: {exc}") from None
         summary = summary_table(results)
         makes = by_make_table(results)
         report = report_markdown(cars, results, summary, parameters, fit, rules, makes)
@@ -303,7 +367,8 @@ def run(
             atomic.write_csv(out_dir / "by_make.csv", makes, float_format="%.6g"),
             atomic.write_text(
                 out_dir / "parameters.json",
-                parameters_json(parameters, fitted_on, fit),
+                # a fit's values: this run's fit, or a file that says they are a fit's
+                parameters_json(parameters, fitted_on, fit, fitted=fitted_on is not None),
             ),
         ]
         files += save(draw_simulated_vs_measured(results), out_dir / "simulated_vs_measured")
