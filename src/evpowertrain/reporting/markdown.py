@@ -24,44 +24,57 @@ from evpowertrain.reporting.comparison import (
 from evpowertrain.reporting.extension import ReportExtension
 from evpowertrain.reporting.optima import CASE_STUDY, OPTIMUM
 
-#: Characters with a meaning in Markdown inline text, written as the character they are
-#: (an HTML entity works in every Markdown, in a GFM table's cell too; a backslash escape is
-#: CommonMark's for the rest).
-_ENTITIES = {"&": "&amp;", "<": "&lt;", ">": "&gt;", "|": "&#124;"}
-_BACKSLASHED = set("\\`*[]~$#")
-#: What opens a block at the start of a line: a list item, a heading underline, a
-#: blockquote (`>` is always an entity), a numbered item ("1." or "1)").
+#: Characters with a meaning wherever they are in Markdown inline text, escaped with a
+#: backslash (`_` too where it is not inside a word, `$` where there are two: maths).
+_ALWAYS = set("\\`*[]~#")
+#: What opens a block at the start of a line: a list item, a heading underline, a numbered
+#: item ("1." or "1)"); a `>` there (a blockquote) is an entity.
 _BLOCK_START = re.compile(r"^(?:[-+=]|\d+(?=[.)]))")
 
 
 def md(value: object, *, code: bool = False) -> str:
     """`value` (a user's string: a study's name or description, a case, a file name, a make,
     a message quoting one) as Markdown that shows it as it is, wherever it goes in a line or a
-    table cell, and does nothing else: no raw HTML (`&`, `<`, `>` as entities), no way out
-    of a table cell (`|`) or a code span (backticks), no new block (every run of white space,
-    line breaks too, is one space; a list or heading marker at the start is escaped), no
-    emphasis, link, strikethrough or maths (`* _ [ ] ~ $` escaped, `_` where it is not
-    inside a word).
+    table cell, and does nothing else. No raw HTML: a `<` that could open a tag, a comment
+    or an autolink is `&lt;` (one before white space, or `<=` before it, is left), an `&`
+    that could open an entity is `&amp;`. No way out of a table cell (`|` is `&#124;`) or a
+    code span (backticks escaped). No new block: every run of white space, line breaks too,
+    is one space, and a list, heading or quote marker at the start is escaped. No emphasis,
+    link, strikethrough or maths (`* _ [ ] ~ $` escaped: `_` where it is not inside a word,
+    `$` where there are two). Entities work in every Markdown; the backslash escapes are
+    CommonMark's. A plain name (the paper's) is left as it is.
 
     With `code`, as a code span (`` `paper` ``) where one holds it safely (no backtick and no
     `|`, which a GFM table would split on), else as the plain text above."""
     text = " ".join(str(value).split())
     if code and text and "`" not in text and "|" not in text:
         return f"`{text}`"
-    out = []
-    for i, char in enumerate(text):
-        if char in _ENTITIES:
-            out.append(_ENTITIES[char])
-        elif char in _BACKSLASHED or (char == "_" and not _inside_word(text, i)):
-            out.append("\\" + char)
-        else:
-            out.append(char)
-    escaped = "".join(out)
+    maths = text.count("$") > 1
+    escaped = "".join(_escaped(text, i, maths) for i in range(len(text)))
     start = _BLOCK_START.match(escaped)
     if start:
         end = start.end()
         escaped = escaped[:end] + "\\" + escaped[end:] if escaped[0].isdigit() else "\\" + escaped
     return escaped
+
+
+def _escaped(text: str, i: int, maths: bool) -> str:
+    """The character at `i` of `text` as `md` writes it."""
+    char, after = text[i], text[i + 1 : i + 3]
+    if char == "|":
+        return "&#124;"
+    if char == "<":
+        plain = after[:1] in ("", " ") or (after[:1] == "=" and after[1:] in ("", " "))
+        return char if plain else "&lt;"
+    if char == "&":
+        return (
+            "&amp;" if after[:1] == "#" or (after[:1].isascii() and after[:1].isalnum()) else char
+        )
+    if char == ">" and i == 0:
+        return "&gt;"
+    if char in _ALWAYS or (char == "$" and maths) or (char == "_" and not _inside_word(text, i)):
+        return "\\" + char
+    return char
 
 
 def _text(value: object) -> object:
