@@ -5,6 +5,8 @@ is clicked), the hypervolume convergence and the guideline chart.
 Every trace of a front view carries `meta` = {"role": ..., "topology": ...} so that the page's
 script can find it: "front" (one per topology, rows in fronts.csv order, `customdata[0]` the
 row number k of the id `<case>/<topology>/<k>`), "sweep", "case-study" and "optimum".
+Every string from the results that plotly shows (a case, a topology, a metric's label, which
+names the study's cycle) goes through `tables.plotly_text`.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from typing import Any
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
+from evpowertrain.explorer.tables import plotly_text as text
 from evpowertrain.reporting.front_figures import OKABE_ITO
 from evpowertrain.reporting.map_figures import AXLE_COLOURS
 
@@ -31,22 +34,22 @@ def view_id(x: str, y: str) -> str:
 
 def axis_title(metrics: dict[str, dict], name: str) -> str:
     m = metrics[name]
-    return f"{m['label']} ({m['unit']})"
+    return text(f"{m['label']} ({m['unit']})")
 
 
 def short_title(metrics: dict[str, dict], name: str) -> str:
     """'energy (kWh/100 km)', '0-100 km/h (s)', 'cost (US$)'."""
     words = {"energy": "energy", "accel": "0-100 km/h", "cost": "cost", "range": "range"}
-    return f"{words.get(name, name)} ({metrics[name]['unit']})"
+    return text(f"{words.get(name, name)} ({metrics[name]['unit']})")
 
 
 def _hover(case: str, topo: str, fields: list[tuple[str, str, str, str]]) -> str:
     """A hovertemplate: the design id, then one line per (label, customdata index, format,
     unit)."""
-    lines = [f"<b>{case}/{topo}/%{{customdata[0]}}</b>"]
+    lines = [f"<b>{text(case)}/{text(topo)}/%{{customdata[0]}}</b>"]
     for label, index, fmt, unit in fields:
-        lines.append(f"{label}: %{{customdata[{index}]:{fmt}}} {unit}".rstrip())
-    return "<br>".join(lines) + f"<extra>{topo}</extra>"
+        lines.append(f"{text(label)}: %{{customdata[{index}]:{fmt}}} {text(unit)}".rstrip())
+    return "<br>".join(lines) + f"<extra>{text(topo)}</extra>"
 
 
 def _custom(front: dict, metrics: dict[str, dict], variables: dict[str, tuple[str, str]]):
@@ -86,7 +89,7 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
             many(
                 **coords,
                 mode="markers",
-                name=f"{topo} ({len(front['ids'])})",
+                name=text(f"{topo} ({len(front['ids'])})"),
                 legendgroup=topo,
                 marker={
                     "color": style["colour"],
@@ -107,7 +110,7 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
             many(
                 **coords,
                 mode="markers",
-                name=f"{topo} dense sweep",
+                name=text(f"{topo} dense sweep"),
                 legendgroup=topo,
                 visible="legendonly",
                 marker={
@@ -115,16 +118,16 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
                     "symbol": "circle-open",
                     "size": 3 if three_d else 5,
                 },
-                hovertemplate=f"{topo} dense sweep<extra></extra>",
+                hovertemplate=text(f"{topo} dense sweep") + "<extra></extra>",
                 meta={"role": "sweep", "topology": topo},
             )
         )
     cs = data["case_study"].get(case)
     if cs is not None:
         coords = {a: [cs["metrics"][name]] for a, name in zip("xyz", axes, strict=False)}
-        state = "" if cs["feasible"] else "<br>infeasible: " + cs["reason"]
+        state = "" if cs["feasible"] else "<br>infeasible: " + text(cs["reason"])
         lines = [
-            f"{metrics[n]['label']}: {cs['metrics'][n]:.4g} {metrics[n]['unit']}"
+            text(f"{metrics[n]['label']}: {cs['metrics'][n]:.4g} {metrics[n]['unit']}")
             for n in metrics
             if cs["metrics"][n] is not None
         ]
@@ -139,7 +142,7 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
                     "size": 8 if three_d else 16,
                     "line": {"color": "#000000", "width": 1},
                 },
-                hovertemplate=f"<b>case study</b> ({cs['topology']})<br>"
+                hovertemplate=f"<b>case study</b> ({text(cs['topology'])})<br>"
                 + "<br>".join(lines)
                 + state
                 + "<extra></extra>",
@@ -180,7 +183,7 @@ def front_view(data: dict, case: str, axes: tuple[str, ...]) -> dict[str, Any]:
             dragmode="select",
             clickmode="event",
             title={
-                "text": f"{metrics[axes[1]]['label']} against {metrics[axes[0]]['label']}",
+                "text": text(f"{metrics[axes[1]]['label']} against {metrics[axes[0]]['label']}"),
                 **title,
             },
         )
@@ -285,7 +288,10 @@ def hypervolume_figure(data: dict) -> dict[str, Any]:
     """Hypervolume of each run's front against the generation: one panel per case."""
     cases = list(data["history"])
     fig = make_subplots(
-        rows=1, cols=max(1, len(cases)), shared_yaxes=True, subplot_titles=cases or ["no runs"]
+        rows=1,
+        cols=max(1, len(cases)),
+        shared_yaxes=True,
+        subplot_titles=[text(c) for c in cases] or ["no runs"],
     )
     for col, case in enumerate(cases, start=1):
         for topo, line in data["history"][case].items():
@@ -295,11 +301,11 @@ def hypervolume_figure(data: dict) -> dict[str, Any]:
                     x=line["generation"],
                     y=line["hypervolume"],
                     mode="lines",
-                    name=topo,
+                    name=text(topo),
                     legendgroup=topo,
                     showlegend=col == 1,
                     line={"color": style["colour"], "width": 2},
-                    hovertemplate=f"{topo}, {case}<br>generation %{{x}}<br>"
+                    hovertemplate=f"{text(topo)}, {text(case)}<br>generation %{{x}}<br>"
                     "hypervolume %{y:.4f}<extra></extra>",
                 ),
                 row=1,
@@ -323,25 +329,33 @@ def guideline_figure(data: dict) -> dict[str, Any]:
     rows = data["guidelines"]
     cases = list(dict.fromkeys(r["case"] for r in rows))
     fig = make_subplots(
-        rows=1, cols=max(1, len(cases)), shared_yaxes=True, subplot_titles=cases or ["none"]
+        rows=1,
+        cols=max(1, len(cases)),
+        shared_yaxes=True,
+        subplot_titles=[text(c) for c in cases] or ["none"],
     )
     for col, case in enumerate(cases, start=1):
         mine = [r for r in rows if r["case"] == case]
         for topo, style in data["topologies"].items():
             fig.add_trace(
                 go.Bar(
-                    y=[r["objectives"] for r in mine],
+                    y=[text(r["objectives"]) for r in mine],
                     x=[r["relative_pct"].get(topo) for r in mine],
                     customdata=[
-                        [r["scores"].get(topo), r["measure"], r["best"], r["paper_best"] or "-"]
+                        [
+                            r["scores"].get(topo),
+                            text(r["measure"]),
+                            text(r["best"]),
+                            text(r["paper_best"] or "-"),
+                        ]
                         for r in mine
                     ],
                     orientation="h",
-                    name=topo,
+                    name=text(topo),
                     legendgroup=topo,
                     showlegend=col == 1,
                     marker={"color": style["colour"]},
-                    hovertemplate=f"<b>{topo}</b>: %{{x:.1f}} % of the best<br>"
+                    hovertemplate=f"<b>{text(topo)}</b>: %{{x:.1f}} % of the best<br>"
                     "%{customdata[1]}: %{customdata[0]}<br>best: %{customdata[2]} "
                     "(the paper's: %{customdata[3]})"
                     "<extra></extra>",

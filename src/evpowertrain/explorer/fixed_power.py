@@ -21,6 +21,7 @@ from evpowertrain._version import __version__
 from evpowertrain.errors import EvptError
 from evpowertrain.explorer.page import render
 from evpowertrain.explorer.tables import kind_present, read_table, records, topology_colours
+from evpowertrain.explorer.tables import plotly_text as text
 from evpowertrain.outputs import EXPLORER_FILE
 from evpowertrain.studies.fixed_power import PAPER_TABLE5, TOLERANCE
 
@@ -181,7 +182,7 @@ def table5_figure(t5: pd.DataFrame, styles: dict[str, dict[str, str]]) -> dict[s
                 go.Bar(
                     x=["evpowertrain", "paper"],
                     y=[None if pd.isna(v) else float(v) for v in values],
-                    name=topo,
+                    name=text(topo),
                     legendgroup=topo,
                     showlegend=m == 0,
                     marker={
@@ -192,7 +193,7 @@ def table5_figure(t5: pd.DataFrame, styles: dict[str, dict[str, str]]) -> dict[s
                     customdata=[[None if pd.isna(getattr(r, diff)) else float(getattr(r, diff))]]
                     * 2,
                     hovertemplate=(
-                        f"<b>{topo}</b>, %{{x}}<br>{label}: %{{y:.4g}} {unit}<br>"
+                        f"<b>{text(topo)}</b>, %{{x}}<br>{label}: %{{y:.4g}} {unit}<br>"
                         f"ours - paper: %{{customdata[0]:+.3g}} {diff_unit}<extra></extra>"
                     ),
                     meta={"role": "table5", "topology": topo, "metric": key},
@@ -230,7 +231,7 @@ def operating_points_figure(
                 x=np.round(rows["machine_speed_rpm"].to_numpy(float), 1).tolist(),
                 y=np.round(rows["machine_torque_nm"].to_numpy(float), 2).tolist(),
                 mode="markers",
-                name=f"{topo} {axle} ({drive}, {kw:g} kW)",
+                name=text(f"{topo} {axle} ({drive}, {kw:g} kW)"),
                 legendgroup=topo,
                 marker={
                     "color": styles[topo]["colour"],
@@ -240,7 +241,7 @@ def operating_points_figure(
                 },
                 customdata=np.column_stack([rows["time_s"].to_numpy(float), efficiency]).tolist(),
                 hovertemplate=(
-                    f"<b>{topo}</b>, {axle} axle ({drive}, {kw:g} kW)<br>"
+                    f"<b>{text(topo)}</b>, {text(axle)} axle ({text(drive)}, {kw:g} kW)<br>"
                     "time: %{customdata[0]:.0f} s<br>speed: %{x:.0f} rpm<br>"
                     "torque: %{y:.1f} N m<br>efficiency: %{customdata[1]:.1f} %<extra></extra>"
                 ),

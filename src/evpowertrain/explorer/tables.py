@@ -6,6 +6,7 @@ traceback; and the values as JSON-ready lists.
 
 from __future__ import annotations
 
+import html
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -15,8 +16,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.colors import to_hex
 
-from evpowertrain.errors import EvptError
 from evpowertrain import files
+from evpowertrain.errors import EvptError
 from evpowertrain.reporting.front_figures import topology_style
 
 #: How a CSV of a results folder spells a boolean (pandas writes True/False).
@@ -112,6 +113,15 @@ def read_table(
                 )
             table[column] = numbers.astype(float)
     return table
+
+
+def plotly_text(text: object) -> str:
+    """A string from the results (a case, a topology, a cycle's or a make's name, a reason)
+    as text for plotly, which shows it as it is: plotly reads tags (`<b>`, `<a href>`,
+    `<span style>`) and entities in every title, legend entry, tick label and hover label,
+    and `%{...}` in a hover template, so `&`, `<`, `>` and `%` go as entities (which it
+    shows as the characters). The pages' script does the same (`EVPT.plotText`)."""
+    return html.escape(str(text), quote=False).replace("%", "&#37;")
 
 
 def value(x: Any) -> Any:

@@ -27,6 +27,7 @@ from evpowertrain.explorer.tables import (
     unreadable,
     value,
 )
+from evpowertrain.explorer.tables import plotly_text as text
 from evpowertrain.fleet.parameters import read_parameters
 from evpowertrain.outputs import EXPLORER_FILE
 from evpowertrain.reporting.front_figures import OKABE_ITO
@@ -210,7 +211,7 @@ def simulated_figure(
     """Simulated against measured wall energy, one panel per test, one trace per make (the
     configurations that follow the test; `customdata[0]` is the row of results.csv), with the
     1:1 line and the +-5 % lines. Traces carry `meta` = {"role": "points" | "line", "test"}."""
-    titles = [f"{t} ({CYCLES[t].upper()})" if t in CYCLES else t for t in tests]
+    titles = [text(f"{t} ({CYCLES[t].upper()})" if t in CYCLES else t) for t in tests]
     fig = make_subplots(rows=1, cols=max(len(tests), 1), subplot_titles=titles or [""])
     low, high = _limits(results)
     shown: set[str] = set()
@@ -243,7 +244,7 @@ def simulated_figure(
         for make, rows in part.groupby("make", sort=True):
             style = styles[str(make)]
             custom = [
-                [int(i), r.config_id, r.model, value(r.error_percent)]
+                [int(i), text(r.config_id), text(r.model), value(r.error_percent)]
                 for i, r in zip(rows.index, rows.itertuples(index=False), strict=True)
             ]
             fig.add_trace(
@@ -251,7 +252,7 @@ def simulated_figure(
                     x=rows["measured_wall_kwh_per_100km"].tolist(),
                     y=rows["simulated_wall_kwh_per_100km"].tolist(),
                     mode="markers",
-                    name=str(make),
+                    name=text(make),
                     legendgroup=str(make),
                     showlegend=make not in shown,
                     marker={
@@ -263,11 +264,11 @@ def simulated_figure(
                     customdata=custom,
                     hovertemplate=(
                         "<b>%{customdata[1]}</b><br>"
-                        f"{make} %{{customdata[2]}}<br>"
+                        f"{text(make)} %{{customdata[2]}}<br>"
                         f"measured: %{{x:.2f}} {ENERGY}<br>"
                         f"simulated: %{{y:.2f}} {ENERGY}<br>"
                         "error: %{customdata[3]:+.1f} %"
-                        f"<extra>{test}</extra>"
+                        f"<extra>{text(test)}</extra>"
                     ),
                     meta={"role": "points", "test": test, "make": str(make)},
                 ),
@@ -332,9 +333,9 @@ def by_make_figure(by_make: pd.DataFrame, tests: list[str]) -> dict[str, Any]:
         part = part.reindex([m for m in makes if m in part.index])
         fig.add_trace(
             go.Bar(
-                x=list(part.index),
+                x=[text(m) for m in part.index],
                 y=part["mean_error_percent"].tolist(),
-                name=f"{test} ({CYCLES[test].upper()})" if test in CYCLES else test,
+                name=text(f"{test} ({CYCLES[test].upper()})" if test in CYCLES else test),
                 marker={"color": TEST_COLOURS.get(test, OKABE_ITO[(i + 2) % len(OKABE_ITO)])},
                 customdata=[
                     [int(n), value(m)]
@@ -343,7 +344,7 @@ def by_make_figure(by_make: pd.DataFrame, tests: list[str]) -> dict[str, Any]:
                     )
                 ],
                 hovertemplate=(
-                    "<b>%{x}</b>, " + test + "<br>mean error: %{y:+.1f} %<br>"
+                    "<b>%{x}</b>, " + text(test) + "<br>mean error: %{y:+.1f} %<br>"
                     "mean absolute error: %{customdata[1]:.1f} %<br>"
                     "configurations: %{customdata[0]}<extra></extra>"
                 ),

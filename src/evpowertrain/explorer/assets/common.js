@@ -28,6 +28,29 @@ const EVPT = (() => {
     return sign && Number(text) > 0 ? "+" + text : text;
   }
 
+  // Every string from the data reaches the page as text: as a DOM text node (`el`, `cell`;
+  // no page script writes HTML), or, for plotly, which reads tags and entities in its titles,
+  // legends, tick and hover labels (and %{...} in a hover template), through `plotText`.
+
+  // A new element `tag` with `props` (className, id, href, dataset: {...}, style: {...}, or
+  // any attribute) and `children` (strings, as text, or nodes) appended in order.
+  function el(tag, props, ...children) {
+    const node = document.createElement(tag);
+    for (const [key, value] of Object.entries(props || {})) {
+      if (key === "dataset" || key === "style") Object.assign(node[key], value);
+      else if (key === "className") node.className = value;
+      else node.setAttribute(key, value);
+    }
+    for (const child of children) node.append(child instanceof Node ? child : String(child));
+    return node;
+  }
+
+  // `text` as plotly shows it as it is (tables.plotly_text in Python): & < > % as entities.
+  function plotText(text) {
+    return String(text).replace(/&/g, "&amp;").replace(/</g, "&lt;").replace(/>/g, "&gt;")
+      .replace(/%/g, "&#37;");
+  }
+
   // A table cell (td, or `tag`) holding `text` (a string, or a DOM node) appended to `row`.
   function cell(row, text, tag) {
     const td = document.createElement(tag || "td");
@@ -46,6 +69,6 @@ const EVPT = (() => {
     CONFIG: { responsive: true, displaylogo: false },
     $: (id) => document.getElementById(id),
     clone: (x) => JSON.parse(JSON.stringify(x)),
-    decode, fmt, fixed, cell, rgba,
+    decode, fmt, fixed, cell, el, plotText, rgba,
   };
 })();

@@ -3,7 +3,7 @@
 // view of a clicked design from the traces simulated when the page was written.
 (function () {
   "use strict";
-  const { DATA, CONFIG, $, clone, decode, fmt, rgba } = EVPT;
+  const { DATA, CONFIG, $, clone, decode, fmt, cell, el, plotText, rgba } = EVPT;
   const FIG = DATA.figures;
   const RPM_PER_RAD_S = 60 / (2 * Math.PI);
   // Each metric's limits: the usual one first (its control's id is limit-<metric>), then the
@@ -116,7 +116,8 @@
       const opt = gd.data[tracesWith(gd, "optimum")[0]];
       const axes = is3d ? ["accel", "energy", "cost"] : axesOf(gd.id);
       opt.marker = Object.assign({}, opt.marker, { color: picks.map(([t]) => DATA.topologies[t].colour) });
-      opt.customdata = picks.map(([t, k]) => [idOf(state.case, t, k)]);
+      // [the id as plotly shows it (its hover), the id (a click)]
+      opt.customdata = picks.map(([t, k]) => [plotText(idOf(state.case, t, k)), idOf(state.case, t, k)]);
       ["x", "y", "z"].slice(0, axes.length).forEach((a, j) => {
         opt[a] = picks.map(([t, k]) => fronts[t].metrics[axes[j]][k]);
       });
@@ -131,56 +132,74 @@
     return [x, y];
   }
 
+  function swatch(topo) {
+    return el("span", { className: "swatch", style: { background: DATA.topologies[topo].colour } });
+  }
+
+  function designLink(id) { // a design's id in a table: a click shows its detail
+    const a = el("a", { className: "design", href: "#detail", dataset: { id } }, id);
+    a.addEventListener("click", () => showDetail(id));
+    return a;
+  }
+
+  const WORDS = { max: "\u2264", min: "\u2265" }; // <=, >=
+
   function optimaTable(counts) {
     const m = DATA.metrics;
     const cols = ["energy", "accel", "cost", "range"];
     const target = state.minimise;
-    $("optima-table").tHead.innerHTML = "<tr><th>topology</th><th>design</th>" +
-      cols.map((c) => `<th>${m[c].label} (${m[c].unit})</th>`).join("") +
-      `<th>${m[target].label} against the case study (%)</th><th>pass the limits</th></tr>`;
+    const head = document.createElement("tr");
+    const labels = ["topology", "design", ...cols.map((c) => `${m[c].label} (${m[c].unit})`),
+      `${m[target].label} against the case study (%)`, "pass the limits"];
+    for (const label of labels) cell(head, label, "th");
+    $("optima-table").tHead.replaceChildren(head);
     const body = $("optima-table").tBodies[0];
-    body.innerHTML = "";
+    body.replaceChildren();
     const fronts = frontsOf(state.case);
     const cs = DATA.case_study[state.case];
     const base = cs && cs.feasible ? cs.metrics[target] : null;
     const against = (v) => (base && v !== null ? fmt(100 * (v / base - 1), 3) : "-");
     if (cs) {
-      const tr = document.createElement("tr");
-      tr.dataset.role = "case-study";
-      tr.innerHTML = `<td>case study (${cs.topology})</td>` +
-        `<td><a class="design" href="#detail" data-id="case study">case study</a>${cs.feasible ? "" : " (infeasible)"}</td>` +
-        cols.map((c) => `<td>${fmt(cs.metrics[c], 5)}</td>`).join("") + "<td>0</td><td></td>";
+      const tr = el("tr", { dataset: { role: "case-study" } });
+      cell(tr, `case study (${cs.topology})`);
+      cell(tr, designLink("case study")).append(cs.feasible ? "" : " (infeasible)");
+      for (const c of cols) cell(tr, fmt(cs.metrics[c], 5));
+      cell(tr, "0");
+      cell(tr, "");
       body.appendChild(tr);
     }
+    const empty = []; // topologies with no feasible design at all in this case
     for (const topo of Object.keys(DATA.topologies)) {
       const front = fronts[topo];
       if (!front) continue;
       const k = state.optima[topo];
-      const tr = document.createElement("tr");
-      tr.dataset.topology = topo;
-      tr.dataset.case = state.case;
-      const swatch = `<span class="swatch" style="background:${DATA.topologies[topo].colour}"></span>`;
+      const tr = el("tr", { dataset: { topology: topo, case: state.case } });
+      cell(tr, swatch(topo)).append(topo);
       const total = front.ids.length;
       if (k < 0) {
         tr.className = "none";
         tr.dataset.designId = "";
-        tr.innerHTML = `<td>${swatch}${topo}</td><td>none passes</td>` +
-          cols.map(() => "<td>-</td>").join("") + `<td>-</td><td>0 of ${total}</td>`;
+        if (!total) empty.push(topo);
+        cell(tr, total ? "none passes" : "no feasible design");
+        for (let j = 0; j <= cols.length; j++) cell(tr, "-");
+        cell(tr, `0 of ${total}`);
       } else {
         const id = idOf(state.case, topo, k);
         tr.dataset.designId = id;
-        tr.innerHTML = `<td>${swatch}${topo}</td><td><a class="design" href="#detail" data-id="${id}">${id}</a></td>` +
-          cols.map((c) => `<td>${fmt(front.metrics[c][k], 5)}</td>`).join("") +
-          `<td>${against(front.metrics[target][k])}</td><td>${counts[topo]} of ${total}</td>`;
+        cell(tr, designLink(id));
+        for (const c of cols) cell(tr, fmt(front.metrics[c][k], 5));
+        cell(tr, against(front.metrics[target][k]));
+        cell(tr, `${counts[topo]} of ${total}`);
       }
       body.appendChild(tr);
     }
-    body.querySelectorAll("a.design").forEach((a) => a.addEventListener("click", () => showDetail(a.dataset.id)));
     const lim = CONTROLS.filter(([mm, b]) => state.limits[mm][b] !== null)
-      .map(([mm, b]) => `${m[mm].label} ${b === "max" ? "&le;" : "&ge;"} ${state.limits[mm][b]} ${m[mm].unit}`);
-    $("optima-note").innerHTML = (DATA.metrics[state.minimise].maximise ? "Most " : "Least ") +
+      .map(([mm, b]) => `${m[mm].label} ${WORDS[b]} ${state.limits[mm][b]} ${m[mm].unit}`);
+    const none = empty.map((t) => `${t}: ${DATA.no_feasible[`${state.case} ${t}`] || "no feasible design"}`);
+    $("optima-note").textContent = (DATA.metrics[state.minimise].maximise ? "Most " : "Least ") +
       m[state.minimise].label + ` among each front's feasible designs` +
-      (lim.length ? ` with ${lim.join(" and ")}` : " (no limits set)") + `, case ${state.case}.`;
+      (lim.length ? ` with ${lim.join(" and ")}` : " (no limits set)") + `, case ${state.case}.` +
+      (none.length ? ` No design meets the study's limits (no feasible design) for ${none.join("; ")}.` : "");
   }
 
   let busy = 0; // redraws asked for and not yet done (`settled()` is true at 0)
@@ -225,7 +244,7 @@
     if (!meta) return;
     const k = p.pointNumber !== undefined ? p.pointNumber : p.pointIndex;
     if (meta.role === "front") showDetail(idOf(state.case, meta.topology, k));
-    else if (meta.role === "optimum") showDetail(p.data.customdata[k][0]);
+    else if (meta.role === "optimum") showDetail(p.data.customdata[k][1]);
     else if (meta.role === "case-study") showDetail("case study");
   }
 
@@ -274,12 +293,17 @@
       lines.push([v.label, `${fmt(row.variables[v.column], 5)}${v.unit === "-" ? "" : " " + v.unit}`]);
     }
     for (const [name, info] of Object.entries(m)) lines.push([info.label, `${fmt(row.metrics[name], 5)} ${info.unit}`]);
-    $("detail-table").tBodies[0].innerHTML = lines.map(([a, b]) => `<tr><td>${a}</td><td>${b}</td></tr>`).join("");
+    $("detail-table").tBodies[0].replaceChildren(...lines.map(([a, b]) => {
+      const tr = document.createElement("tr");
+      cell(tr, a);
+      cell(tr, b);
+      return tr;
+    }));
     const d = row.detail;
     if (!d) {
-      $("detail-note").innerHTML = `Not simulated when this page was written (the page holds the traces of ` +
+      $("detail-note").replaceChildren(`Not simulated when this page was written (the page holds the traces of ` +
         `${DATA.designs_per_front} designs per front, spread along it, and the study's constrained optima). ` +
-        `Its trace: <code>${simulateCommand(row)}</code>` + (DATA.simulate_hint ? ` (${DATA.simulate_hint})` : "");
+        "Its trace: ", el("code", {}, simulateCommand(row)), DATA.simulate_hint ? ` (${DATA.simulate_hint})` : "");
       ["detail-trace", "detail-map", "detail-energy"].forEach((e) => Plotly.purge($(e)));
       $("detail-trace").dataset.design = "";
       return Promise.resolve();
@@ -303,11 +327,11 @@
       const i = axle.axle === "front" ? 1 : 2;
       fig.data[i].x = t;
       fig.data[i].y = decode(axle.torque_nm);
-      fig.data[i].name = `${axle.axle} machine torque` + (axle.machines > 1 ? ` (each of ${axle.machines})` : "");
+      fig.data[i].name = plotText(`${axle.axle} machine torque` + (axle.machines > 1 ? ` (each of ${axle.machines})` : ""));
     }
     fig.data[3].x = t; fig.data[3].y = decode(d.battery_kw);
     fig.data[4].x = t; fig.data[4].y = decode(d.soc_pct);
-    fig.layout.title = { text: `${id} over ${DATA.cycle.name.toUpperCase()}` };
+    fig.layout.title = { text: plotText(`${id} over ${DATA.cycle.name.toUpperCase()}`) };
     $("detail-trace").dataset.design = id;
     return Plotly.react($("detail-trace"), fig.data, fig.layout, CONFIG);
   }
@@ -324,7 +348,7 @@
       const rpm = axle.max_speed_rpm;
       const peak = axle.peak_torque_nm;
       traces.push({
-        type: "contour", xaxis: xa, yaxis: ya, name: `${axle.map} map`,
+        type: "contour", xaxis: xa, yaxis: ya, name: plotText(`${axle.map} map`),
         x: grid.speed_fraction.map((u) => u * rpm), y: grid.torque_fraction.map((s) => s * peak),
         z: grid.efficiency_pct, colorscale: "Viridis", zmin: 60, zmax: 98,
         contours: { start: 60, end: 96, size: 4, showlabels: true, labelfont: { size: 9, color: "#fff" } },
@@ -343,12 +367,12 @@
         ys.push(torque[k]);
       }
       traces.push({ type: "scatter", mode: "markers", xaxis: xa, yaxis: ya, x: xs, y: ys,
-        name: `${axle.axle} operating points (${xs.length} steps)`,
+        name: plotText(`${axle.axle} operating points (${xs.length} steps)`),
         marker: { color: FIG.axle_colours[axle.axle], size: 4, opacity: 0.45, line: { width: 0 } },
         hovertemplate: "%{x:.0f} rpm, %{y:.1f} N m<extra></extra>" });
       const w = 1 / n;
       layout[j === 0 ? "xaxis" : `xaxis${j + 1}`] = { domain: [j * w + (j ? 0.06 : 0), (j + 1) * w - (j + 1 < n ? 0.06 : 0)],
-        anchor: ya, title: { text: `${axle.axle} machine speed (rpm), ${fmt(axle.rating_kw, 3)} kW ${axle.map}` } };
+        anchor: ya, title: { text: plotText(`${axle.axle} machine speed (rpm), ${fmt(axle.rating_kw, 3)} kW ${axle.map}`) } };
       layout[j === 0 ? "yaxis" : `yaxis${j + 1}`] = { anchor: xa, title: { text: "torque (N m)" } };
     });
     return Plotly.react($("detail-map"), traces, layout, CONFIG);
@@ -358,8 +382,8 @@
     const fig = clone(FIG.energy);
     const terms = Object.keys(d.energy_kwh_per_100km);
     const cs = DATA.case_study_details[state.case];
-    fig.data[0].y = terms; fig.data[0].x = terms.map((t) => d.energy_kwh_per_100km[t]);
-    fig.data[1].y = terms; fig.data[1].x = terms.map((t) => cs.energy_kwh_per_100km[t]);
+    fig.data[0].y = terms.map(plotText); fig.data[0].x = terms.map((t) => d.energy_kwh_per_100km[t]);
+    fig.data[1].y = terms.map(plotText); fig.data[1].x = terms.map((t) => cs.energy_kwh_per_100km[t]);
     fig.data[0].hovertemplate = "%{y}: %{x:.3f} kWh/100 km<extra>this design</extra>";
     fig.data[1].hovertemplate = "%{y}: %{x:.3f} kWh/100 km<extra>case study</extra>";
     fig.layout.title = { text: `Where the energy goes: ${fmt(d.cells_kwh_per_100km, 4)} kWh/100 km ` +
@@ -381,12 +405,12 @@
     const span = $("limits");
     const words = { max: "at most", min: "at least" };
     for (const [metric, usual, name] of LIMITS) {
-      const l = document.createElement("span");
-      const box = (bound) => `<label>${words[bound]} <input id="${limitId(metric, bound, usual)}" ` +
-        `type="number" step="any" inputmode="decimal" aria-label="${name} ${words[bound]}"></label>`;
-      l.className = "limit";
-      l.innerHTML = `${name} ${box(usual)} ${DATA.metrics[metric].unit}, ${box(other(usual))}`;
-      span.appendChild(l);
+      const box = (bound) => el("label", {}, `${words[bound]} `, el("input", {
+        id: limitId(metric, bound, usual), type: "number", step: "any", inputmode: "decimal",
+        "aria-label": `${name} ${words[bound]}`,
+      }));
+      span.appendChild(el("span", { className: "limit" }, `${name} `, box(usual),
+        ` ${DATA.metrics[metric].unit}, `, box(other(usual))));
       state.limits[metric] = { min: null, max: null };
     }
     for (const o of DATA.optima) $("preset").add(new Option(o.label, o.name));
@@ -455,12 +479,12 @@
     if (Object.keys(DATA.history).length) {
       rest.push(Plotly.newPlot($("hypervolume"), FIG.hypervolume.data, FIG.hypervolume.layout, CONFIG));
     } else {
-      $("hypervolume").outerHTML = '<p class="small">No optimisation run in this folder: no convergence to show.</p>';
+      $("hypervolume").replaceWith(el("p", { className: "small" }, "No optimisation run in this folder: no convergence to show."));
     }
     if (DATA.guidelines.length) {
       rest.push(Plotly.newPlot($("guidelines"), FIG.guidelines.data, FIG.guidelines.layout, CONFIG));
     } else {
-      $("guidelines").outerHTML = '<p class="small">No guidelines: they are made from an optimisation run\'s report.</p>';
+      $("guidelines").replaceWith(el("p", { className: "small" }, "No guidelines: they are made from an optimisation run's report."));
     }
     return Promise.all(first.concat(rest)).then(refresh).then(() => {
       window.evptReady = true;

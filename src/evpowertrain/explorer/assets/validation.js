@@ -38,8 +38,8 @@
     const rows = DATA.rows.filter((r) => r[COLUMN.config_id] === ident);
     $("detail-id").textContent = ident;
     const table = $("detail-table");
-    table.tHead.innerHTML = "";
-    table.tBodies[0].innerHTML = "";
+    table.tHead.replaceChildren();
+    table.tBodies[0].replaceChildren();
     if (!rows.length) return;
     head(table, ["column"].concat(rows.map((r) => r[COLUMN.test])));
     for (const c of DATA.columns) {
