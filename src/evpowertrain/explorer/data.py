@@ -264,13 +264,20 @@ def optimum_ids(data: StudyResults) -> dict[str, list[str]]:
     picked by `reporting.optima.optimum_table` from the saved fronts."""
     study = data.study
     out: dict[str, list[str]] = {o.name: [] for o in study.optima}
-    if not data.fronts:
+    rows = [f.rows.assign(front_row=np.arange(len(f.rows))) for f in data.fronts if len(f.rows)]
+    if not rows:  # no run found a feasible design: no optimum anywhere
         return out
-    pareto = pd.concat(
-        [f.rows.assign(front_row=np.arange(len(f.rows))) for f in data.fronts], ignore_index=True
-    )
+    pareto = pd.concat(rows, ignore_index=True)
+    cases = [c.name for c in study.cases]
     for o in study.optima:
-        table = optimum_table(pareto, o, study.range_cycle, carry=("front_row",))
+        table = optimum_table(
+            pareto,
+            o,
+            study.range_cycle,
+            cases=cases,
+            topologies=study.topologies,
+            carry=("front_row",),
+        )
         found = table[table["found"].astype(bool)]
         out[o.name] = [
             design_id(str(row["case"]), str(row["topology"]), int(row["front_row"]))
