@@ -75,6 +75,7 @@ def test_user_csv_with_mps_and_grade(tmp_path):
         ("time_s,speed_kmh\n0,0\n1,nan\n2,0\n", "finite"),
         ("time_s,velocity\n0,0\n1,1\n2,0\n", "column = 'velocity'"),
         ("time_s,speed_kmh\n0,0\n1,abc\n2,0\n", "'abc'"),
+        ("time_s,speed_kmh\n0,0,9\n1,1\n2,0\n", "bad.csv line 2 = '3 values' is not allowed"),
     ],
 )
 def test_bad_cycle_csv_names_the_field(tmp_path, body, needle):
@@ -101,3 +102,37 @@ def test_csv_saved_by_excel_with_a_byte_order_mark(tmp_path):
 def test_make_cycle_counts_samples_from_1():
     with pytest.raises(EvptError, match="speed at sample 2"):
         make_cycle("x", [0.0, 1.0, 2.0], [0.0, -1.0, 0.0])
+
+
+@pytest.mark.parametrize("kind", ["a link to /dev/zero", "a FIFO", "a folder"])
+def test_a_cycle_file_that_is_no_regular_file_is_refused_unread(tmp_path, kind):
+    """Before: read_cycle_csv read /dev/zero without end and waited on a FIFO for a writer."""
+    import os
+
+    path = tmp_path / "trace.csv"
+    if kind == "a link to /dev/zero":
+        path.symlink_to("/dev/zero")
+    elif kind == "a FIFO":
+        os.mkfifo(path)
+    else:
+        path.mkdir()
+    allowed = {
+        "a link to /dev/zero": "a character device",
+        "a FIFO": "a FIFO",
+        "a folder": "a folder",
+    }
+    with pytest.raises(EvptError, match=f"is not allowed: a regular file, not {allowed[kind]}"):
+        read_cycle_csv(path)
+    with pytest.raises(EvptError, match="is not allowed"):
+        load_cycle(str(path))
+
+
+def test_a_cycle_file_beyond_the_size_limit_is_refused(tmp_path, monkeypatch):
+    from evpowertrain import errors
+
+    path = tmp_path / "long.csv"
+    path.write_text("time_s,speed_kmh\n" + "".join(f"{t},1\n" for t in range(2000)))
+    assert load_cycle(str(path)).duration_s == 1999
+    monkeypatch.setattr(errors, "MAX_INPUT_BYTES", 1000)
+    with pytest.raises(EvptError, match=r"is not allowed: a file of at most 1000 bytes \(\d+\)"):
+        load_cycle(str(path))

@@ -2,6 +2,7 @@
 on its own real rows (picked from the packaged CSV, written to a file, read back), the bad
 inputs, and the whole packaged file."""
 
+import csv
 import math
 
 import numpy as np
@@ -316,3 +317,46 @@ def test_a_road_load_no_car_has_is_excluded_with_its_reason(epa, tmp_path, a, b,
     cars = read(tmp_path, picked)
     assert cars.configurations.empty
     assert needle in cars.excluded["reason"].iloc[0]
+
+
+def test_a_row_with_a_field_more_or_less_than_the_header_is_refused_with_its_line(epa, tmp_path):
+    """Before: pandas took the extra leading field of a row as an index, shifting every column
+    of the file by one, so the errors (or the configuration read) were of the wrong values."""
+    path = tmp_path / "cars.csv"
+    rows(epa, "LEAF", "KWB115", 0).to_csv(path, index=False)
+    lines = path.read_text().splitlines()
+    for k, edit in ((1, lines[1] + ",extra"), (2, lines[2].rsplit(",", 1)[0])):
+        changed = [*lines]
+        changed[k] = edit
+        path.write_text("\n".join(changed) + "\n")
+        fields = len(next(csv.reader([lines[0]])))
+        with pytest.raises(EvptError) as error:
+            read_test_car_list(path)
+        expected = fields + 1 if k == 1 else fields - 1
+        assert str(error.value) == (
+            f"EPA test car list cars.csv line {k + 1} = '{expected} fields' is not allowed: "
+            f"{fields}, one per header column (a comma too many or too few?)"
+        )
+
+
+@pytest.mark.parametrize("kind", ["a link to /dev/zero", "a FIFO"])
+def test_a_test_car_list_that_is_no_regular_file_is_refused_unread(tmp_path, kind):
+    import os
+
+    path = tmp_path / "cars.csv"
+    if kind == "a FIFO":
+        os.mkfifo(path)
+    else:
+        path.symlink_to("/dev/zero")
+    with pytest.raises(EvptError, match="is not allowed"):
+        read_test_car_list(path)
+
+
+def test_a_test_car_list_beyond_the_size_limit_is_refused(epa, tmp_path, monkeypatch):
+    from evpowertrain import errors
+
+    path = tmp_path / "cars.csv"
+    rows(epa, "LEAF", "KWB115", 0).to_csv(path, index=False)
+    monkeypatch.setattr(errors, "MAX_INPUT_BYTES", 100)
+    with pytest.raises(EvptError, match=r"is not allowed: a file of at most 100 bytes"):
+        read_test_car_list(path)

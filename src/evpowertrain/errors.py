@@ -68,11 +68,13 @@ def _type_name(value: object) -> str:
 MAX_INPUT_BYTES = 256 * 2**20
 
 
-def read_bytes(path: Path, what: str, limit: int = MAX_INPUT_BYTES) -> bytes:
+def read_bytes(path: Path, what: str, limit: int | None = None) -> bytes:
     """The bytes of an input file, or a one-line error naming `what` it should hold: a
     missing or unreadable file, one that is not a regular file (a folder, a FIFO, a device
     such as /dev/zero, or a link to one: opened without blocking and refused before a byte
-    is read) and one of more than `limit` bytes are no traceback and no endless read."""
+    is read) and one of more than `limit` bytes (default `MAX_INPUT_BYTES`) are no traceback
+    and no endless read."""
+    limit = MAX_INPUT_BYTES if limit is None else limit
     try:
         fd = os.open(path, os.O_RDONLY | _NONBLOCK | _CLOEXEC)
     except OSError as exc:
