@@ -243,8 +243,8 @@ def _optimum_lines(
     goal = "maximum" if target.maximise else "minimum"
     rule = " and ".join(c.describe(study.range_cycle) for c in optimum.constraints) or "nothing"
     lines = [
-        f"### `{optimum.name}.csv`: {goal} {target.label.lower()} subject to {rule}"
-        + ext.cite(ext.tables.get(optimum.name)),
+        f"### {md(f'{optimum.name}.csv', code=True)}: {goal} {target.label.lower()} "
+        f"subject to {rule}" + ext.cite(ext.tables.get(optimum.name)),
         "",
     ]
     if ext.table_note and any(c in table.columns for c in ext.shown.values()):
