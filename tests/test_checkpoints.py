@@ -8,84 +8,37 @@ import hashlib
 import io
 import json
 import pickle
-import zipfile
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
+from forgery import (
+    TINY,
+    arrays_of,
+    checked,
+    copy_run,
+    forged,
+    refused,
+    tiny_study,
+    write_map,
+)
 
 from evpowertrain.cli import run
 from evpowertrain.errors import EvptError
-from evpowertrain.optimisation.nsga2 import check_checkpoint, optimise
+from evpowertrain.optimisation.nsga2 import optimise
 from evpowertrain.optimisation.run import fingerprint, run_optimisations
-from evpowertrain.workflow import run_study
 from evpowertrain.optimisation.study import load_study
-
-TINY = """
-name = "tiny"
-vehicle = "car.toml"
-topologies = ["SM-SA", "IWM-SA"]
-objectives = ["energy", "accel"]
-seed = 3
-[algorithm]
-population = 10
-generations = 4
-checkpoint_every = 1
-"""
-
-
-def _tiny_study(folder: Path, loss_factor: float = 1.0, study_text: str = TINY) -> Path:
-    """A tiny study (`study_text`) in `folder` whose vehicle reads its central map from
-    maps/machine.json (the packaged LEAF map, losses x `loss_factor`). Returns the study
-    file."""
-    data = resources.files("evpowertrain") / "data"
-    write_map(folder, loss_factor)
-    text = (data / "leaf_baseline.toml").read_text()
-    assert 'map_file = "leaf_em57.json"' in text
-    (folder / "car.toml").write_text(text.replace("leaf_em57.json", "maps/machine.json"))
-    (folder / "s.toml").write_text(study_text)
-    return folder / "s.toml"
-
-
-def write_map(folder: Path, loss_factor: float) -> None:
-    raw = json.loads((resources.files("evpowertrain") / "data/maps/leaf_em57.json").read_text())
-    raw["loss_w"] = [[w * loss_factor for w in row] for row in raw["loss_w"]]
-    (folder / "maps").mkdir(parents=True, exist_ok=True)
-    (folder / "maps" / "machine.json").write_text(json.dumps(raw))
+from evpowertrain.workflow import run_study
 
 
 @pytest.fixture(scope="module")
 def finished(tmp_path_factory):
     """A whole run of the tiny study: (study file, output folder). Tests copy, never change it."""
     folder = tmp_path_factory.mktemp("finished")
-    study_file = _tiny_study(folder)
+    study_file = tiny_study(folder)
     assert run(["optimise", str(study_file), "--out", str(folder / "out")]) == 0
     return study_file, folder / "out"
-
-
-def _contents(out: Path) -> dict[Path, bytes]:
-    """Every file of a results folder but the folder lock (which each locked run rewrites)."""
-    return {p: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != ".evpt.lock"}
-
-
-def _refused(study_file: Path, out: Path, capsys) -> str:
-    """Run --resume, which must fail with one line and exit status 2, writing no result."""
-    before = _contents(out)
-    capsys.readouterr()
-    assert run(["optimise", str(study_file), "--out", str(out), "--resume"]) == 2
-    _, err = capsys.readouterr()
-    assert err.count("\n") == 1 and err.startswith("error: ")
-    assert _contents(out) == before  # ran nothing
-    return err
-
-
-def _copy(finished, tmp_path) -> tuple[Path, Path]:
-    import shutil
-
-    study_file, out = finished
-    shutil.copytree(study_file.parent, tmp_path / "run")
-    return tmp_path / "run" / "s.toml", tmp_path / "run" / "out"
 
 
 def test_a_checkpoint_holds_no_pickle(finished):
@@ -153,7 +106,7 @@ def _header_generation(path: Path) -> int:
 
 
 def test_checkpoints_every_n_generations_and_after_the_last(tmp_path):
-    study = load_study(_tiny_study(tmp_path, study_text=_every(3)))
+    study = load_study(tiny_study(tmp_path, study_text=_every(3)))
     seen = {}
 
     def watch(case, topo, progress):  # the checkpoint on disk as each generation ends
@@ -178,9 +131,9 @@ def test_a_run_killed_between_checkpoints_resumes_to_the_uninterrupted_bytes(
     changes nothing a run computes). Killed between the two runs' checkpoints of generation
     6, the runs resume 3 generations apart and still end in those files. Interval 50: only
     the last generation is checkpointed, so the kill loses it all and the runs start again."""
-    whole_file = _tiny_study(tmp_path / "whole", study_text=_every(every))
-    every_one = _tiny_study(tmp_path / "one", study_text=_every(1))
-    cut_file = _tiny_study(tmp_path / "cut", study_text=_every(every))
+    whole_file = tiny_study(tmp_path / "whole", study_text=_every(every))
+    every_one = tiny_study(tmp_path / "one", study_text=_every(1))
+    cut_file = tiny_study(tmp_path / "cut", study_text=_every(every))
     for study_file in (whole_file, every_one):
         assert run(["optimise", str(study_file), "--out", str(study_file.parent / "out")]) == 0
 
@@ -206,9 +159,9 @@ def test_a_run_killed_between_checkpoints_resumes_to_the_uninterrupted_bytes(
 def test_a_run_resumes_under_another_checkpoint_interval(tmp_path):
     """The interval is not in the run's fingerprint: checkpoints of a run every 2 generations,
     killed after generation 5, resume every 3 and end in the uninterrupted run's files."""
-    whole = _tiny_study(tmp_path / "whole", study_text=_every(2))
+    whole = tiny_study(tmp_path / "whole", study_text=_every(2))
     assert run(["optimise", str(whole), "--out", str(tmp_path / "whole" / "out")]) == 0
-    cut_file = _tiny_study(tmp_path / "cut", study_text=_every(2))
+    cut_file = tiny_study(tmp_path / "cut", study_text=_every(2))
 
     class Killed(Exception):
         pass
@@ -233,9 +186,9 @@ def test_a_run_resumes_under_another_checkpoint_interval(tmp_path):
 
 
 def test_resume_refuses_a_checkpoint_after_the_map_file_changed(finished, tmp_path, capsys):
-    study_file, out = _copy(finished, tmp_path)
+    study_file, out = copy_run(finished, tmp_path)
     write_map(study_file.parent, loss_factor=1.01)
-    err = _refused(study_file, out, capsys)
+    err = refused(study_file, out, capsys)
     assert "unladen__SM-SA.ckpt: written by a different study or settings" in err
     assert "delete it or run without --resume" in err
 
@@ -252,38 +205,38 @@ class _Marker:
 
 @pytest.mark.parametrize("name", ["evil.pkl", "unladen__SM-SA.pkl", "notes.txt"])
 def test_resume_refuses_a_planted_file_without_opening_it(finished, tmp_path, capsys, name):
-    study_file, out = _copy(finished, tmp_path)
+    study_file, out = copy_run(finished, tmp_path)
     marker = tmp_path / "ran"
     pickle.loads(pickle.dumps(_Marker(marker)))  # the pickle does run code when loaded
     assert marker.exists()
     marker.unlink()
     (out / "checkpoints" / name).write_bytes(pickle.dumps(_Marker(marker)))
-    err = _refused(study_file, out, capsys)
+    err = refused(study_file, out, capsys)
     assert f"{name} is not a checkpoint evpowertrain writes (not opened)" in err
     assert not marker.exists()
 
 
 def test_resume_refuses_a_pickle_under_a_checkpoints_name(finished, tmp_path, capsys):
-    study_file, out = _copy(finished, tmp_path)
+    study_file, out = copy_run(finished, tmp_path)
     marker = tmp_path / "ran"
     (out / "checkpoints" / "unladen__SM-SA.ckpt").write_bytes(pickle.dumps(_Marker(marker)))
-    err = _refused(study_file, out, capsys)
+    err = refused(study_file, out, capsys)
     assert "unladen__SM-SA.ckpt: " in err and "not a checkpoint" in err
     assert not marker.exists()
 
 
 def test_resume_refuses_a_folder_or_link_in_the_checkpoints_folder(finished, tmp_path, capsys):
-    study_file, out = _copy(finished, tmp_path)
+    study_file, out = copy_run(finished, tmp_path)
     (out / "checkpoints" / "sub").mkdir()
-    assert "sub is not a checkpoint" in _refused(study_file, out, capsys)
+    assert "sub is not a checkpoint" in refused(study_file, out, capsys)
     (out / "checkpoints" / "sub").rmdir()
     link = out / "checkpoints" / "unladen__X.ckpt"
     link.symlink_to(out / "checkpoints" / "unladen__SM-SA.ckpt")
-    assert "unladen__X.ckpt is not a checkpoint" in _refused(study_file, out, capsys)
+    assert "unladen__X.ckpt is not a checkpoint" in refused(study_file, out, capsys)
 
 
 def test_a_temporary_file_a_kill_left_is_not_opened(finished, tmp_path):
-    study_file, out = _copy(finished, tmp_path)
+    study_file, out = copy_run(finished, tmp_path)
     # files.atomic_path's name for a checkpoint being written when the process was killed
     left = out / "checkpoints" / ".unladen__SM-SA.ckpt.k2j_9x.tmp"
     marker = tmp_path / "ran"
@@ -292,22 +245,13 @@ def test_a_temporary_file_a_kill_left_is_not_opened(finished, tmp_path):
     assert not marker.exists()
 
 
-def _checked(path: Path, study_file: Path, topo: str = "SM-SA") -> None:
-    """Check `path` as the resume of `topo` in the tiny study would."""
-    from evpowertrain.optimisation.run import problem_for
-
-    study = load_study(study_file)
-    case = study.cases[0]
-    check_checkpoint(path, fingerprint(study, case, topo), problem_for(study, case, topo), 10)
-
-
 def test_every_flipped_byte_is_refused(finished, tmp_path, capsys):
     study_file, out = finished
     original = (out / "checkpoints" / "unladen__SM-SA.ckpt").read_bytes()
     header_end = original.index(b"\n")
     path = tmp_path / "unladen__SM-SA.ckpt"
     path.write_bytes(original)
-    _checked(path, study_file)  # the file as written passes
+    checked(path, study_file)  # the file as written passes
     positions = [*range(header_end + 1), *np.linspace(header_end + 1, len(original) - 1, 60)]
     for position in map(int, positions):
         for flip in (0x01, 0x80, 0xFF):
@@ -315,17 +259,17 @@ def test_every_flipped_byte_is_refused(finished, tmp_path, capsys):
             damaged[position] ^= flip
             path.write_bytes(bytes(damaged))
             with pytest.raises(EvptError) as info:
-                _checked(path, study_file)
+                checked(path, study_file)
             message = str(info.value)
             assert message.startswith(f"checkpoint {path}: ") and "\n" not in message
             if position > header_end:
                 assert "checksum mismatch (the file is damaged)" in message, position
     # and through the command line: exit status 2, no result written
-    study_file, out = _copy(finished, tmp_path)
+    study_file, out = copy_run(finished, tmp_path)
     damaged = bytearray(original)
     damaged[len(original) // 2] ^= 0x01
     (out / "checkpoints" / "unladen__SM-SA.ckpt").write_bytes(bytes(damaged))
-    assert "checksum mismatch" in _refused(study_file, out, capsys)
+    assert "checksum mismatch" in refused(study_file, out, capsys)
 
 
 def test_a_truncated_checkpoint_is_refused(finished, tmp_path, capsys):
@@ -336,45 +280,24 @@ def test_a_truncated_checkpoint_is_refused(finished, tmp_path, capsys):
     for length in (0, 1, header_end, header_end + 1, header_end + 100, len(original) - 1):
         path.write_bytes(original[:length])
         with pytest.raises(EvptError) as info:
-            _checked(path, study_file)
+            checked(path, study_file)
         expected = "no header line" if length <= header_end else "truncated"
         assert expected in str(info.value), length
-    study_file, out = _copy(finished, tmp_path)
+    study_file, out = copy_run(finished, tmp_path)
     (out / "checkpoints" / "unladen__SM-SA.ckpt").write_bytes(original[: len(original) // 2])
-    assert "(the file is truncated or damaged)" in _refused(study_file, out, capsys)
-
-
-def _forged(original: bytes, arrays: dict[str, np.ndarray], pickled: bool = False) -> bytes:
-    """`original` with its payload replaced by `arrays` and a header that vouches for it (the
-    right checksum and fingerprint): what someone who can write the folder could make."""
-    header = json.loads(original.split(b"\n", 1)[0])
-    buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w") as archive:
-        for name, array in arrays.items():
-            with archive.open(f"{name}.npy", "w") as member:
-                np.lib.format.write_array(member, array, allow_pickle=pickled)
-    payload = buffer.getvalue()
-    header["payload_bytes"] = len(payload)
-    header["payload_sha256"] = hashlib.sha256(payload).hexdigest()
-    line = json.dumps(header, sort_keys=True, separators=(",", ":")).encode()
-    return line + b"\n" + payload
-
-
-def _arrays_of(original: bytes) -> dict[str, np.ndarray]:
-    with np.load(io.BytesIO(original.split(b"\n", 1)[1]), allow_pickle=False) as npz:
-        return {k: npz[k] for k in npz.files}
+    assert "(the file is truncated or damaged)" in refused(study_file, out, capsys)
 
 
 def test_a_forged_checkpoint_with_a_pickled_array_is_not_unpickled(finished, tmp_path):
     study_file, out = finished
     original = (out / "checkpoints" / "unladen__SM-SA.ckpt").read_bytes()
     marker = tmp_path / "ran"
-    arrays = _arrays_of(original)
+    arrays = arrays_of(original)
     arrays["pop_x"] = np.array([_Marker(marker)], dtype=object)
     path = tmp_path / "unladen__SM-SA.ckpt"
-    path.write_bytes(_forged(original, arrays, pickled=True))
+    path.write_bytes(forged(original, arrays, pickled=True))
     with pytest.raises(EvptError, match="pop_x.npy|cannot be read"):
-        _checked(path, study_file)
+        checked(path, study_file)
     assert not marker.exists()
 
 
@@ -397,15 +320,15 @@ def _one_design_more(arrays):
 def test_a_forged_checkpoint_of_the_wrong_shapes_is_refused(finished, tmp_path, change, needle):
     study_file, out = finished
     original = (out / "checkpoints" / "unladen__SM-SA.ckpt").read_bytes()
-    arrays = _arrays_of(original)
+    arrays = arrays_of(original)
     change(arrays)
     path = tmp_path / "unladen__SM-SA.ckpt"
-    path.write_bytes(_forged(original, arrays))
+    path.write_bytes(forged(original, arrays))
     with pytest.raises(EvptError) as info:
-        _checked(path, study_file)
+        checked(path, study_file)
     assert needle in str(info.value)
-    path.write_bytes(_forged(original, _arrays_of(original)))  # the forgery itself passes
-    _checked(path, study_file)
+    path.write_bytes(forged(original, arrays_of(original)))  # the forgery itself passes
+    checked(path, study_file)
 
 
 def test_a_header_that_is_not_strictly_ours_is_refused(finished, tmp_path):
@@ -424,13 +347,13 @@ def test_a_header_that_is_not_strictly_ours_is_refused(finished, tmp_path):
         line_of = json.dumps(changed, sort_keys=True, separators=(",", ":")).encode()
         path.write_bytes(line_of + b"\n" + payload)
         with pytest.raises(EvptError, match=needle.replace("(", r"\(")):
-            _checked(path, study_file)
+            checked(path, study_file)
     path.write_bytes(json.dumps(header, indent=1).replace("\n", "").encode() + b"\n" + payload)
     with pytest.raises(EvptError, match="not in canonical form"):
-        _checked(path, study_file)
+        checked(path, study_file)
     path.write_bytes(line[:-1] + b',"format":"x"}\n' + payload)
     with pytest.raises(EvptError, match="header is not JSON"):
-        _checked(path, study_file)
+        checked(path, study_file)
 
 
 def test_only_checkpoint_names_are_read_or_written(problem, tmp_path):
@@ -482,3 +405,25 @@ def test_the_fingerprint_follows_the_libraries_and_the_cycles_roles(study, monke
     assert fingerprint(derived, case, "IWM-SA") != base
     monkeypatch.setattr(pymoo, "__version__", "0.0.0")
     assert fingerprint(study, case, "IWM-SA") != base
+
+
+def test_a_run_resumed_in_two_processes_resumes_from_the_checkpoints_checked(tmp_path):
+    """With the cases in two processes, each worker resumes from the checkpoints the parent
+    read and checked (sent to it), not from the files read again: the fronts are the
+    uninterrupted run's."""
+    text = TINY + '[[cases]]\nname = "unladen"\n[[cases]]\nname = "laden"\npayload_kg = 300.0\n'
+    study = load_study(tiny_study(tmp_path, study_text=text))
+    whole_fronts, whole_history, _ = run_optimisations(study, tmp_path / "whole")
+
+    class Killed(Exception):
+        pass
+
+    def stop(case, topo, progress):
+        if (case, topo, progress.generation) == ("laden", "IWM-SA", 2):
+            raise Killed
+
+    with pytest.raises(Killed):
+        run_optimisations(study, tmp_path / "cut", on_generation=stop)
+    fronts, history, _ = run_optimisations(study, tmp_path / "cut", resume=True, processes=2)
+    pd.testing.assert_frame_equal(fronts, whole_fronts)
+    pd.testing.assert_frame_equal(history, whole_history)

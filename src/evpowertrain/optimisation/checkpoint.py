@@ -11,7 +11,18 @@ of plain numeric arrays. The header, in canonical form (sorted keys, no spaces),
 header (strict JSON, exactly these keys and types, in canonical form), the format version, the
 payload's length and SHA-256, the fingerprint of the run; only then does it open the archive
 (stored members only, no more than `MAX_BYTES` unpacked) and check every array's dtype and
-shape against the problem. Any failure is one `EvptError` line naming the file and the fault.
+shape against the problem, then its values (`_check_values`): finite where a run's are, every
+design within the design space's bounds (whole cells where a variable is whole), the front
+non-dominated, sorted and distinct as `pareto.merge` leaves it, the ranks those of the
+population's non-dominated sorting, the history counting as a run counts, the hypervolume scale
+the study's (or, where the run took its own, finite with ideal < nadir and no worse than the
+front's best) and the last generation's hypervolume that of the front. Any failure is one
+`EvptError` line naming the file and the fault.
+
+The checksum tells damage from a whole file, not a forged one from a file evpowertrain wrote:
+anyone who can write the folder can also recompute it. What the values mean is checked where
+the problem is known: `nsga2.check_checkpoint` evaluates the front and the population again and
+refuses the file unless they give its objectives and constraint values bit for bit.
 """
 
 from __future__ import annotations
@@ -25,9 +36,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
 from evpowertrain.errors import EvptError
 from evpowertrain.files import write_bytes
+from evpowertrain.optimisation.pareto import hypervolume, non_dominated
 
 FORMAT = "evpowertrain.checkpoint/2"
 SUFFIX = ".ckpt"
@@ -46,6 +59,29 @@ HEADER_KEYS = {
 HISTORY_INT = ("generation", "generations", "evaluations", "front_size")
 HISTORY_FLOAT = ("feasible_share", "hypervolume")
 _MASK64 = (1 << 64) - 1
+
+
+@dataclass(frozen=True)
+class Expected:
+    """What a checkpoint of one run must fit: its problem's objectives and constraints, its
+    design space (variable `names`, `lower` and `upper` bounds, the `integer` ones), its
+    population and generations, and the hypervolume scale the study fixes (`ideal`, `nadir`;
+    None: the run takes its own from its first feasible generation)."""
+
+    n_obj: int
+    n_constr: int
+    population: int
+    generations: int
+    names: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    integer: np.ndarray
+    ideal: np.ndarray | None = None
+    nadir: np.ndarray | None = None
+
+    @property
+    def n_var(self) -> int:
+        return len(self.names)
 
 
 @dataclass(frozen=True)
@@ -101,15 +137,20 @@ def write(path: Path, checkpoint: Checkpoint) -> None:
     write_bytes(path, _canonical(header) + b"\n" + payload)
 
 
-def read(
-    path: Path, fingerprint: str, n_var: int, n_obj: int, n_constr: int, population: int
-) -> Checkpoint:
-    """The checkpoint in `path` of the run `fingerprint` over a problem of `n_var` variables,
-    `n_obj` objectives and `n_constr` constraints with `population` designs; EvptError if it
-    is anything else, damaged or not one evpowertrain wrote (nothing of it is used then)."""
+def refused(path: Path, what: str) -> EvptError:
+    """The one-line error for the checkpoint `path`, which is `what`."""
+    return EvptError(f"checkpoint {path}: {what}; delete it or run without --resume")
+
+
+def read(path: Path, fingerprint: str, expected: Expected) -> Checkpoint:
+    """The checkpoint in `path` of the run `fingerprint` that fits `expected` (its problem,
+    design space and settings); EvptError if it is anything else, damaged, or holds what no
+    run of that problem writes (nothing of it is used then)."""
+    n_var, n_obj, n_constr = expected.n_var, expected.n_obj, expected.n_constr
+    population = expected.population
 
     def fail(what: str) -> EvptError:
-        return EvptError(f"checkpoint {path}: {what}; delete it or run without --resume")
+        return refused(path, what)
 
     if not NAME.fullmatch(path.name):
         raise fail("not a checkpoint file name (letters, digits, _ and -, then .ckpt)")
@@ -178,6 +219,7 @@ def read(
     rng = [int(v) for v in arrays["rng_state"]]
     if rng[4] not in (0, 1) or rng[5] > 0xFFFFFFFF:
         raise fail("rng_state is not a PCG64 state")
+    _check_values(arrays, generation, expected, fail)
     return Checkpoint(
         fingerprint=header["fingerprint"],
         generation=generation,
@@ -194,6 +236,152 @@ def read(
             "uinteger": rng[5],
         },
     )
+
+
+# ---- the values ----
+
+
+def _check_values(a: dict[str, np.ndarray], generation: int, e: Expected, fail) -> None:
+    """Refuse arrays (of the right shapes) that no run of the problem `e` writes."""
+    _finite(a, fail)
+    pop_x, front_x, front_f = a["pop_x"], a["front_x"], a["front_f"]
+    for name in ("pop_x", "front_x", "closest_x"):
+        _in_space(name, a[name].reshape(-1, e.n_var), e, fail)
+    if len(np.unique(pop_x, axis=0)) != len(pop_x):
+        raise fail("pop_x holds a design twice (NSGA-II keeps each once)")
+    if not np.array_equal(np.unique(front_x, axis=0), front_x):
+        raise fail("front_x is not sorted by design with each once, as a run's front is")
+    if len(non_dominated(front_f)) != len(front_f):
+        raise fail("front_f holds a dominated design: not a front")
+    _check_population(a, generation, fail)
+    _check_history(a, generation, e, fail)
+    _check_scale(a, e, fail)
+
+
+def _finite(a: dict[str, np.ndarray], fail) -> None:
+    """Designs, objectives, the scale and the history's shares and hypervolumes finite; the
+    constraint values and violations never NaN (a run maps a missing value to a number)."""
+    names = ("pop_x", "pop_f", "front_x", "front_f", "ideal", "nadir", "closest_x")
+    for name in (*names, "history_feasible_share", "history_hypervolume"):
+        bad = ~np.isfinite(a[name])
+        if bad.any():
+            raise fail(f"{_at(name, bad)} is {a[name][bad][0]}, not a finite number")
+    for name in ("pop_g", "pop_cv", "closest_g"):
+        bad = np.isnan(a[name])
+        if bad.any():
+            raise fail(f"{_at(name, bad)} is NaN")
+    if (a["pop_cv"] < 0).any():
+        raise fail(f"{_at('pop_cv', a['pop_cv'] < 0)} is negative: not a violation")
+
+
+def _at(name: str, bad: np.ndarray) -> str:
+    """Where the first True of `bad` is in array `name`: its design, or its generation."""
+    k = int(np.argwhere(bad)[0][0])
+    if name.startswith("history_"):
+        return f"{name} of generation {k + 1}"
+    return f"{name} of design {k}" if bad.ndim == 2 else f"{name}[{k}]"
+
+
+def _in_space(name: str, x: np.ndarray, e: Expected, fail) -> None:
+    """Every row of `x` within the bounds of the design space, whole where it must be."""
+    outside = (x < e.lower) | (x > e.upper)
+    if outside.any():
+        row, col = (int(v) for v in np.argwhere(outside)[0])
+        raise fail(
+            f"{name} design {row} has {e.names[col]} = {x[row, col]:g}, outside the design "
+            f"space ({e.lower[col]:g} to {e.upper[col]:g})"
+        )
+    whole = x[:, e.integer]
+    fractional = whole != np.round(whole)
+    if fractional.any():
+        row, col = (int(v) for v in np.argwhere(fractional)[0])
+        column = np.flatnonzero(e.integer)[col]
+        raise fail(f"{name} design {row} has {e.names[column]} = {whole[row, col]:g}, not whole")
+
+
+def _check_population(a: dict[str, np.ndarray], generation: int, fail) -> None:
+    """Ranks and crowding as pymoo's survival leaves them: the feasible designs ranked by
+    non-dominated sorting of their objectives, each with a crowding distance (>= 0, infinite
+    at a front's ends); the infeasible unranked (-1) and without one (NaN); each design made
+    in a generation of the run."""
+    rank, crowding, born = a["pop_rank"], a["pop_crowding"], a["pop_born"]
+    feasible = a["pop_cv"][:, 0] <= 0
+    if not np.array_equal(rank < 0, ~feasible):
+        k = int(np.argmax((rank < 0) != ~feasible))
+        raise fail(
+            f"pop_rank of design {k} is {rank[k]}, but the design is "
+            f"{'feasible (ranked from 0)' if feasible[k] else 'infeasible (unranked, -1)'}"
+        )
+    expected = np.full(len(rank), -1)
+    if feasible.any():
+        fronts = NonDominatedSorting().do(a["pop_f"][feasible])
+        index = np.flatnonzero(feasible)
+        for r, front in enumerate(fronts):
+            expected[index[front]] = r
+    if not np.array_equal(rank, expected):
+        k = int(np.argmax(rank != expected))
+        raise fail(
+            f"pop_rank of design {k} is {rank[k]}; the sorting of the population's objectives "
+            f"ranks it {expected[k]}"
+        )
+    if not np.array_equal(np.isnan(crowding), rank < 0) or (crowding < 0).any():
+        raise fail("pop_crowding is not a crowding distance for each ranked design (>= 0)")
+    if ((born < 1) | (born > generation)).any():
+        k = int(np.argmax((born < 1) | (born > generation)))
+        raise fail(f"pop_born of design {k} is {born[k]}, not a generation 1 to {generation}")
+
+
+def _check_history(a: dict[str, np.ndarray], generation: int, e: Expected, fail) -> None:
+    """The history as a run of `e` records it: generation `generation` of its `generations`,
+    evaluations counted up (at least the population and the front evaluated), shares of
+    feasible designs 0-1 and front sizes ending at the front's; the front empty exactly while
+    no generation had a feasible design, and a closest infeasible design recorded exactly
+    when some generation had none."""
+    if generation > e.generations or (a["history_generations"] != e.generations).any():
+        raise fail(f"its history is not of a run of {e.generations} generations")
+    evaluations, share = a["history_evaluations"], a["history_feasible_share"]
+    sizes = a["history_front_size"]
+    if (evaluations < 1).any() or (np.diff(evaluations) < 0).any():
+        raise fail("history_evaluations is not a count that never falls")
+    if evaluations[-1] < max(len(a["pop_x"]), len(a["front_x"])):
+        raise fail("history_evaluations counts fewer designs than the population or front hold")
+    if ((share < 0) | (share > 1)).any():
+        raise fail("history_feasible_share is not a share from 0 to 1")
+    if (sizes < 0).any() or sizes[-1] != len(a["front_x"]):
+        raise fail(f"history_front_size ends at {sizes[-1]}, its front holds {len(a['front_x'])}")
+    if not np.array_equal(sizes > 0, np.cumsum(share > 0) > 0):
+        raise fail("history_front_size is not 0 exactly until a generation had a feasible design")
+    if (a["closest_x"].size > 0) != bool((share == 0).any()):
+        raise fail(
+            "closest_x (the design closest to feasibility) is not recorded exactly when a "
+            "generation had no feasible design"
+        )
+    if a["closest_g"].size and not (a["closest_g"] > 0).any():
+        raise fail("closest_g violates no constraint: not an infeasible design")
+    if (a["history_hypervolume"] < 0).any():
+        raise fail("history_hypervolume is negative")
+
+
+def _check_scale(a: dict[str, np.ndarray], e: Expected, fail) -> None:
+    """The hypervolume scale: the study's when it fixes one; else absent exactly while the
+    front is empty, with ideal < nadir and the front's best no worse than the ideal (the
+    first feasible generation's best, which the front can only improve on). The last
+    generation's hypervolume is the front's on that scale (0 without one)."""
+    ideal, nadir, front_f = a["ideal"], a["nadir"], a["front_f"]
+    if e.ideal is not None and e.nadir is not None:
+        if not (np.array_equal(ideal, e.ideal) and np.array_equal(nadir, e.nadir)):
+            raise fail("ideal and nadir are not the study's [hypervolume] scale")
+    elif (ideal.size > 0) != (len(front_f) > 0):
+        raise fail("ideal and nadir are not given exactly when the front holds a design")
+    elif ideal.size and not ((ideal < nadir).all() and (front_f.min(axis=0) <= ideal).all()):
+        raise fail(
+            "ideal and nadir are not a scale the run took (ideal < nadir, and the ideal no "
+            "better than the front's best: the run's first feasible designs are in or behind it)"
+        )
+    last = float(a["history_hypervolume"][-1])
+    expected = hypervolume(front_f, ideal, nadir) if ideal.size else 0.0
+    if last != expected:
+        raise fail(f"history_hypervolume ends at {last!r}, the front's is {expected!r}")
 
 
 # ---- the payload's arrays ----

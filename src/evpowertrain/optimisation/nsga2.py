@@ -10,7 +10,10 @@ process killed at any moment (even SIGKILL) leaves a whole checkpoint at most
 `checkpoint_every` generations old. A resumed run sets NSGA-II up as
 a fresh one does, then restores the population, the generation counter, the front and the
 random generator's state from the checkpoint: it continues the same random stream, so its
-front is the uninterrupted run's, bit for bit.
+front is the uninterrupted run's, bit for bit. A checkpoint is used only after its values are
+checked (`checkpoint.read`) and its front, population and closest infeasible design are
+evaluated again (`check_checkpoint`): the engine computes each design on its own, so they must
+give the stored objectives and constraint values bit for bit.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.core.individual import calc_cv
 from pymoo.core.population import Population
 from pymoo.termination import get_termination
 
@@ -131,6 +135,7 @@ class Run:
         ideal: np.ndarray | None = None,
         nadir: np.ndarray | None = None,
         on_generation: Callable[[Progress], None] | None = None,
+        restored: saved.Checkpoint | None = None,
     ):
         if type(checkpoint_every) is not int or checkpoint_every < 1:
             raise ValueError(f"checkpoint_every = {checkpoint_every!r}: a whole number >= 1")
@@ -145,8 +150,11 @@ class Run:
             eliminate_duplicates=True,
         )
         self.algorithm.setup(problem, termination=get_termination("n_gen", generations), seed=seed)
-        if resume and checkpoint and checkpoint.exists():
-            restored = _read(checkpoint, fingerprint, problem, population)
+        if resume and checkpoint and (restored is not None or checkpoint.exists()):
+            if restored is None:  # else checked already, by `check_checkpoint`
+                restored = _read(
+                    checkpoint, fingerprint, problem, population, generations, ideal, nadir
+                )
             self.state = _restore(self.algorithm, restored)
         else:
             n, m = problem.n_var, problem.n_obj
@@ -228,15 +236,103 @@ def _feasible(g: np.ndarray) -> np.ndarray:
     return np.asarray((g <= 0.0).all(axis=1))
 
 
-def check_checkpoint(path: Path, fingerprint: str, problem: SizingProblem, population: int) -> None:
-    """Raise the error `optimise(resume=True)` would, if `path` exists and does not match."""
+def check_checkpoint(
+    path: Path,
+    fingerprint: str,
+    problem: SizingProblem,
+    population: int,
+    generations: int,
+    ideal: np.ndarray | None = None,
+    nadir: np.ndarray | None = None,
+) -> saved.Checkpoint | None:
+    """The checkpoint in `path` checked as `optimise(resume=True)` checks it, for a `Run` to
+    resume from (`restored`); None if there is none; the error the run would raise if it does
+    not match (the run `fingerprint` of `problem` with `population` designs, `generations`
+    and the study's hypervolume scale `ideal`, `nadir`, None where the run takes its own)."""
     if path.exists() or path.is_symlink():
-        _read(path, fingerprint, problem, population)
+        return _read(path, fingerprint, problem, population, generations, ideal, nadir)
+    return None
 
 
-def _read(path: Path, fingerprint: str, problem: SizingProblem, population: int):
-    n_constr = problem.n_ieq_constr
-    return saved.read(path, fingerprint, problem.n_var, problem.n_obj, n_constr, population)
+def _read(
+    path: Path,
+    fingerprint: str,
+    problem: SizingProblem,
+    population: int,
+    generations: int,
+    ideal: np.ndarray | None,
+    nadir: np.ndarray | None,
+) -> saved.Checkpoint:
+    space = problem.space
+    expected = saved.Expected(
+        n_obj=problem.n_obj,
+        n_constr=problem.n_ieq_constr,
+        population=population,
+        generations=generations,
+        names=space.names,
+        lower=space.lower,
+        upper=space.upper,
+        integer=space.integer,
+        ideal=None if ideal is None else np.asarray(ideal, dtype=float),
+        nadir=None if nadir is None else np.asarray(nadir, dtype=float),
+    )
+    restored = saved.read(path, fingerprint, expected)
+    _check_evaluated(path, restored, problem)
+    return restored
+
+
+def _check_evaluated(path: Path, c: saved.Checkpoint, problem: SizingProblem) -> None:
+    """Evaluate the checkpoint's front, population and closest infeasible design again, in
+    one engine call, as pymoo's evaluator does (`Problem.evaluate`, and the violation by
+    pymoo's own `calc_cv`), and refuse it unless they give the stored
+    objectives, constraint values and violations bit for bit (the engine computes each design
+    on its own, whatever else the batch holds) and every front design is feasible: a file
+    edited and checksummed again is a forgery the checksum cannot see."""
+    parts = {"front": c.front_x, "population": c.pop_x}
+    stored: dict[str, dict[str, np.ndarray]] = {
+        "front": {"objectives": c.front_f},
+        "population": {"objectives": c.pop_f, "constraint values": c.pop_g, "violation": c.pop_cv},
+    }
+    if c.closest_x is not None and c.closest_g is not None:
+        parts["closest"] = c.closest_x[None, :]
+        stored["closest"] = {"constraint values": c.closest_g[None, :]}
+    x_all = np.vstack(list(parts.values()))
+    f, g = problem.evaluate(x_all, return_values_of=["F", "G"])
+    cv = calc_cv(G=g, H=np.zeros((len(x_all), 0)))[:, None]  # as pymoo's individuals take it
+    start = 0
+    for part, x in parts.items():
+        rows = slice(start, start + len(x))
+        start += len(x)
+        again = {"objectives": f[rows], "constraint values": g[rows], "violation": cv[rows]}
+        for what, values in stored[part].items():
+            differ = np.flatnonzero(~_same(values, again[what]))
+            if differ.size:
+                k = int(differ[0])
+                raise saved.refused(
+                    path,
+                    f"{part} design {k} ({_design(problem, x[k])}) has {what} "
+                    f"{_values(values[k])} stored and {_values(again[what][k])} evaluated again",
+                )
+    infeasible = np.flatnonzero(~_feasible(g[: len(c.front_x)]))
+    if infeasible.size:
+        k = int(infeasible[0])
+        raise saved.refused(
+            path, f"front design {k} ({_design(problem, c.front_x[k])}) is infeasible"
+        )
+
+
+def _same(stored: np.ndarray, again: np.ndarray) -> np.ndarray:
+    """Rows of `stored` equal to `again`'s, bit for bit (NaN where both are NaN)."""
+    equal = (stored == again) | (np.isnan(stored) & np.isnan(again))
+    return equal.all(axis=1)  # rows of (n, m) arrays
+
+
+def _design(problem: SizingProblem, x: np.ndarray) -> str:
+    return ", ".join(f"{n}={v:.6g}" for n, v in zip(problem.space.names, x, strict=True))
+
+
+def _values(row: np.ndarray) -> str:
+    return "[" + ", ".join(repr(float(v)) for v in np.ravel(row)) + "]"
 
 
 def _checkpoint(state: RunState, algorithm: NSGA2) -> saved.Checkpoint:

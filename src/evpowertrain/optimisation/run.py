@@ -178,9 +178,11 @@ def _start(
     resume: bool,
     on_generation: Callable[[Progress], None] | None,
     vehicle: Vehicle | None = None,
+    restored: saved.Checkpoint | None = None,
 ) -> Run:
-    """The NSGA-II run of `case` and `topo` set up (or resumed from its checkpoint), over
-    `vehicle` (default: the case's) so that runs of one case can share it."""
+    """The NSGA-II run of `case` and `topo` set up (or resumed from its checkpoint: `restored`
+    when `check_checkpoint` has read and checked it already, else read here), over `vehicle`
+    (default: the case's) so that runs of one case can share it."""
     ideal, nadir = hv_scale(study)
     return Run(
         problem_for(study, case, topo, vehicle=vehicle),
@@ -194,6 +196,7 @@ def _start(
         ideal=ideal,
         nadir=nadir,
         on_generation=on_generation,
+        restored=restored,
     )
 
 
@@ -234,22 +237,19 @@ def run_optimisations(
     call each generation; with `processes` > 1 the cases run in that many processes
     (processes.py). Each run's front is the one `optimise_topology` makes. Returns (Pareto
     sets, hypervolume history, no-feasible messages by "case topology")."""
-    if resume:  # refuse a folder of another study before anything runs, not at its turn
-        check_checkpoints(out)
-        for case in study.cases:
-            for topo in study.topologies:
-                check_checkpoint(
-                    checkpoint_path(out, case, topo),
-                    fingerprint(study, case, topo),
-                    problem_for(study, case, topo),
-                    study.algorithm.population,
-                )
+    restored = _checked_checkpoints(study, out) if resume else {}
     processes = min(processes, len(study.cases))
     if processes > 1:
-        jobs = [(study, case, out, resume, on_generation is not None) for case in study.cases]
+        jobs = [
+            (study, case, out, resume, on_generation is not None, restored.get(case.name, {}))
+            for case in study.cases
+        ]
         by_case = in_processes(_optimise_case_reporting, jobs, processes, on_generation)
     else:
-        by_case = [_optimise_case(study, case, out, resume, on_generation) for case in study.cases]
+        by_case = [
+            _optimise_case(study, case, out, resume, on_generation, restored.get(case.name, {}))
+            for case in study.cases
+        ]
     runs = [run for case_runs in by_case for run in case_runs]
     return (
         pd.concat([r.pareto for r in runs], ignore_index=True),
@@ -258,18 +258,53 @@ def run_optimisations(
     )
 
 
+def _checked_checkpoints(study: Study, out: Path) -> dict[str, dict[str, saved.Checkpoint]]:
+    """Every checkpoint a resume of `study` in `out` starts from, by case and topology, read
+    and checked (`check_checkpoint`: its values, and its front and population evaluated
+    again) before anything runs: a folder of another study, or a file damaged or forged, is
+    refused now, not at its run's turn, and each run resumes from the very data checked."""
+    check_checkpoints(out)
+    ideal, nadir = hv_scale(study)
+    checked: dict[str, dict[str, saved.Checkpoint]] = {}
+    for case in study.cases:
+        for topo in study.topologies:
+            found = check_checkpoint(
+                checkpoint_path(out, case, topo),
+                fingerprint(study, case, topo),
+                problem_for(study, case, topo),
+                study.algorithm.population,
+                study.algorithm.generations,
+                ideal,
+                nadir,
+            )
+            if found is not None:
+                checked.setdefault(case.name, {})[topo] = found
+    return checked
+
+
 def _optimise_case(
     study: Study,
     case: Case,
     out: Path,
     resume: bool,
     on_generation: Callable[[str, str, Progress], None] | None,
+    restored: dict[str, saved.Checkpoint] | None = None,
 ) -> list[TopologyRun]:
     """Every topology of `case`, its runs in lockstep over one vehicle object (so that they
-    share engine calls)."""
+    share engine calls), resumed from the checkpoints in `restored` (by topology) if given."""
     vehicle = study.vehicle_for(case)
+    restored = restored or {}
     started = [
-        _start(study, case, topo, out, resume, _per_run(on_generation, case.name, topo), vehicle)
+        _start(
+            study,
+            case,
+            topo,
+            out,
+            resume,
+            _per_run(on_generation, case.name, topo),
+            vehicle,
+            restored.get(topo),
+        )
         for topo in study.topologies
     ]
     run_together(started)
@@ -277,11 +312,17 @@ def _optimise_case(
 
 
 def _optimise_case_reporting(
-    study: Study, case: Case, out: Path, resume: bool, reporting: bool
+    study: Study,
+    case: Case,
+    out: Path,
+    resume: bool,
+    reporting: bool,
+    restored: dict[str, saved.Checkpoint],
 ) -> list[TopologyRun]:
     """`_optimise_case` in a worker process, its progress sent to the caller (which it
     checks is still there each generation, reporting or not)."""
-    return _optimise_case(study, case, out, resume, report if reporting else check_parent)
+    callback = report if reporting else check_parent
+    return _optimise_case(study, case, out, resume, callback, restored)
 
 
 def _per_run(
