@@ -298,6 +298,26 @@ def test_a_sweep_of_another_problem_is_not_compared_with_the_front(finished, tmp
     assert "hypervolume: optimiser" in capsys.readouterr().out
 
 
+def test_the_explorer_draws_only_a_sweep_of_the_fronts_problem(finished, tmp_path):
+    """A sweep of another problem beside a run (same study name, another range limit) is left
+    out of the page, which says so; a sweep of the run's own problem is drawn."""
+    from evpowertrain.explorer.page import page_data
+
+    out = _copy(finished, tmp_path)
+    changed = _study(tmp_path, "changed.toml", km=150.0)
+    args = ["sweep", changed, "--topology", "IWM-SA", "--points", "3", "--out", out]
+    assert run([str(a) for a in args]) == 0
+    assert run(["explore", str(out), "--designs-per-front", "0"]) == 0
+    data = page_data(out / "explorer.html")
+    assert data["sweeps"] == {}
+    assert any("unladen IWM-SA" in n and "left out" in n for n in data["notes"])
+    args[1] = finished / "tiny.toml"
+    assert run([str(a) for a in args]) == 0
+    assert run(["explore", str(out), "--designs-per-front", "0"]) == 0
+    data = page_data(out / "explorer.html")
+    assert list(data["sweeps"]["unladen"]) == ["IWM-SA"] and data["notes"] == []
+
+
 def test_a_sweep_never_keeps_rows_of_another_problem(finished, tmp_path, capsys):
     """Two cases swept under one study, then one of them again under another range
     constraint: the other case's rows were of the old problem, so the sweep is refused."""

@@ -582,6 +582,6 @@ def _same_problems(folder: Claim, study: Study, kept: pd.DataFrame) -> None:
 
 def _read_results(path: Path) -> pd.DataFrame:
     try:
-        return pd.read_csv(path)
+        return atomic.read_csv(path)  # cells as written before write_csv neutralised them
     except (ValueError, pd.errors.ParserError) as exc:  # EmptyDataError is a ValueError
         raise EvptError(f"{path}: cannot read it as a results table ({exc})") from None

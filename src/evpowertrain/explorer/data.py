@@ -17,6 +17,7 @@ import pandas as pd
 
 from evpowertrain.errors import EvptError, invalid, kind_of, read_json
 from evpowertrain.explorer.tables import ends_with_line_break, numbers, value
+from evpowertrain.folders import read_manifest
 from evpowertrain.optimisation.objectives import METRICS
 from evpowertrain.optimisation.study import Study, study_from_dict
 from evpowertrain.outputs import (
@@ -341,7 +342,8 @@ def _parse_values(text: str) -> dict[str, float]:
 
 def sweep_points(data: StudyResults, metrics: dict[str, dict]) -> dict[str, dict[str, dict]]:
     """The reference sweeps' fronts per case and topology (metrics only): the study's, or those
-    `evpt sweep` wrote beside the run; none where the sweeps are the fronts themselves."""
+    `evpt sweep` wrote beside the run; none where the sweeps are the fronts themselves. Only
+    those swept for the problem the run's front solves (`sweep_problems`) are drawn."""
     if data.source == "sweep":
         return {}
     table = data.results.sweep_pareto
@@ -351,8 +353,33 @@ def sweep_points(data: StudyResults, metrics: dict[str, dict]) -> dict[str, dict
     out: dict[str, dict[str, dict]] = {}
     if table is None or table.empty:
         return out
+    same, _ = sweep_problems(data.results.out, table)
     for (case, topo), rows in table.groupby(["case", "topology"], sort=False):
+        if (str(case), str(topo)) not in same:
+            continue
         out.setdefault(str(case), {})[str(topo)] = {
             name: numbers(rows[m["column"]]) for name, m in metrics.items()
         }
     return out
+
+
+def sweep_problems(out: Path, table: pd.DataFrame) -> tuple[set[tuple[str, str]], list[str]]:
+    """Which (case, topology) sweeps of `table` (sweep_front.csv of folder `out`) were swept
+    for the very problem the run's front of that case and topology solves (the problem
+    fingerprints the folder's manifest records for both), and a notice for each one left
+    out (another study's or settings', or one the manifest does not vouch for)."""
+    manifest = read_manifest(out)
+    problems = manifest.problems if manifest is not None else {}
+    fronts, sweeps = problems.get("fronts", {}), problems.get("sweep", {})
+    same: set[tuple[str, str]] = set()
+    notes = []
+    for case, topo in sorted(set(zip(table["case"], table["topology"], strict=True))):
+        key = f"{case} {topo}"
+        if sweeps.get(key) is not None and sweeps.get(key) == fronts.get(key):
+            same.add((str(case), str(topo)))
+        else:
+            notes.append(
+                f"the dense sweep of {key} in {SWEEP_PARETO_FILE} is left out: it was not swept "
+                "for the problem of this run's front (another study, other settings or data)"
+            )
+    return same, notes

@@ -25,6 +25,16 @@ from evpowertrain.explorer.data import StudyResults
 from evpowertrain.outputs import EXPLORER_FILE
 
 
+def _notes(data: StudyResults) -> list[str]:
+    """What the page leaves out of the folder, and why (a sweep of another problem)."""
+    table = data.results.sweep_pareto
+    path = data.results.out / saved.SWEEP_PARETO_FILE
+    if data.source == "sweep" or (table is None and not path.is_file()):
+        return []
+    table = table if table is not None else saved.read_designs(path)
+    return saved.sweep_problems(data.results.out, table)[1] if len(table) else []
+
+
 def study_payload(data: StudyResults, designs_per_front: int) -> dict[str, Any]:
     """Everything the page shows of a study's results, as JSON-ready data and figures."""
     study, results = data.study, data.results
@@ -61,6 +71,7 @@ def study_payload(data: StudyResults, designs_per_front: int) -> dict[str, Any]:
         "history": saved.history_lines(results),
         "guidelines": saved.guideline_rows(results),
         "sweeps": saved.sweep_points(data, metrics),
+        "notes": _notes(data),
         "source": data.source,
         "cycle": details.cycle_arrays(cycle),
         "maps": details.map_grids(study.vehicle_for(study.cases[0])),

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 
 from evpowertrain.model.motor_map import RPM_PER_RAD_S, MotorMap
 from evpowertrain.model.vehicle import Vehicle
-from evpowertrain.reporting.front_figures import OKABE_ITO, save
+from evpowertrain.reporting.front_figures import OKABE_ITO, plain, save
 
 #: Operating points of the front and the rear axle: Okabe-Ito vermillion and blue, a pair told
 #: apart by colour-blind readers too (the explorer's detail view uses them as well).
@@ -73,7 +73,7 @@ def draw_operating_points(vehicle: Vehicle, points: pd.DataFrame) -> Figure:
                     label=label,
                     linewidths=0.5,
                 )
-        ax.set_title(f"{topo}: {motor_map.name}, {kw:g} kW per machine", fontsize=9)
+        ax.set_title(plain(f"{topo}: {motor_map.name}, {kw:g} kW per machine"), fontsize=9)
         ax.set_xlabel("machine speed (rpm)")
         ax.set_ylabel("machine torque (N m)")
         ax.legend(loc="upper right", fontsize=7, markerscale=3)

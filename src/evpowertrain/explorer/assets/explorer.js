@@ -395,6 +395,7 @@
   function buildControls() {
     $("title").textContent = DATA.title;
     $("description").textContent = DATA.description;
+    $("notes").textContent = (DATA.notes || []).map((n) => `Note: ${n}.`).join(" ");
     $("provenance").textContent = `Written by evpowertrain ${DATA.version} (plotly ${DATA.plotly_version}) ` +
       `from the results in this page's folder; the detail view holds ${DATA.designs_per_front} designs per front and the constrained optima.`;
     for (const c of DATA.cases) $("case").add(new Option(`${c.name} (${c.payload_kg} kg payload)`, c.name));
