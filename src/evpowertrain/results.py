@@ -13,10 +13,13 @@ from collections.abc import Set
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from evpowertrain import files
-from evpowertrain.errors import EvptError, invalid, kind_of, read_json
+from evpowertrain.errors import EvptError, check_csv_fields, invalid, kind_of, read_json, read_text
+from evpowertrain.model.topology import topology
+from evpowertrain.optimisation.objectives import METRICS
 from evpowertrain.optimisation.study import Study, study_from_dict
 
 # The files of a results folder (their names are part of the output format: outputs.py).
@@ -103,13 +106,112 @@ def read_run(out: str | Path, field: str = "results folder") -> SavedRun:
     if not isinstance(no_feasible, dict):
         raise invalid(f"{out}/{NO_FEASIBLE_FILE}", kind_of(no_feasible), "a JSON object")
     pareto = _designs(out / PARETO_FILE)
-    history = _csv(out / HISTORY_FILE)
+    history = _csv(out / HISTORY_FILE, dtype=dict.fromkeys(("case", "topology"), str))
     sweep_check = _optional_csv(out / SWEEP_CHECK_FILE)
-    _require_columns(pareto, out / PARETO_FILE, _KEY_COLUMNS)
+    _require_columns(pareto, out / PARETO_FILE, _KEY_COLUMNS | set(_metric_columns(study)))
     _require_columns(history, out / HISTORY_FILE, _HISTORY_COLUMNS)
     _numeric(history, out / HISTORY_FILE, ("case", "topology"))
     notes = {str(k): str(v) for k, v in no_feasible.items()}
+    check_run(out, study, pareto, history, notes)
     return SavedRun(out, study, pareto, history, sweep_check, notes)
+
+
+def check_run(
+    out: Path,
+    study: Study,
+    pareto: pd.DataFrame,
+    history: pd.DataFrame,
+    no_feasible: dict[str, str],
+) -> None:
+    """Refuse saved fronts that are not its own study's (a folder edited, or another run's
+    files put beside its study.json), one line naming the file, line and value: every row of
+    fronts.csv and hypervolume.csv of a case and topology of study.json (fronts.csv's at the
+    case's payload); every front design's metrics finite and its energy not negative, its
+    design variables within its topology's design space (the columns of variables it does
+    not have may be empty); the hypervolume per generation finite; and every case and
+    topology with designs in fronts.csv, or said in no_feasible.json to have found none, and
+    with a generation in hypervolume.csv."""
+    check_designs(out / PARETO_FILE, pareto, study, study.topologies)
+    path = out / HISTORY_FILE
+    _check_names(path, history, study, study.topologies)
+    for column in ("generation", "hypervolume"):
+        values = history[column].to_numpy(dtype=float)
+        _refuse_rows(path, history, column, ~np.isfinite(values), "a finite number")
+    runs = [f"{case.name} {topo}" for case in study.cases for topo in study.topologies]
+    for key in no_feasible:
+        if key not in runs:
+            raise invalid(f"{out / NO_FEASIBLE_FILE} key", key, f"a run of study.json: {runs}")
+    fronts = set(zip(pareto["case"], pareto["topology"], strict=True))
+    generations = set(zip(history["case"], history["topology"], strict=True))
+    for case in study.cases:
+        for topo in study.topologies:
+            run = f"case {case.name}, topology {topo}"
+            if (case.name, topo) not in fronts and f"{case.name} {topo}" not in no_feasible:
+                raise EvptError(
+                    f"results folder {out}: {PARETO_FILE} has no design of {run}, and "
+                    f"{NO_FEASIBLE_FILE} does not say that run found none"
+                )
+            if (case.name, topo) not in generations:
+                raise EvptError(f"results folder {out}: {HISTORY_FILE} has no generation of {run}")
+
+
+def check_designs(path: Path, table: pd.DataFrame, study: Study, topologies: list[str]) -> None:
+    """Refuse rows of a table of front designs (fronts.csv, sweep_front.csv) that are not
+    the Pareto-optimal designs of `study` over `topologies`: a case or topology it does not
+    have, a payload that is not the case's, a metric that is not finite, a negative energy,
+    a design variable of the row's topology missing or outside its design space."""
+    _require_columns(table, path, {"case", "topology", *_metric_columns(study)})
+    _check_names(path, table, study, topologies)
+    if "payload_kg" in table:
+        payload = table["case"].map({c.name: c.payload_kg for c in study.cases})
+        given = table["payload_kg"].to_numpy(dtype=float)
+        wrong = ~np.isclose(given, payload.to_numpy(dtype=float), rtol=1e-9, atol=1e-9)
+        _refuse_rows(path, table, "payload_kg", wrong, "the payload of the row's case")
+    for column in _metric_columns(study):
+        values = table[column].to_numpy(dtype=float)
+        _refuse_rows(path, table, column, ~np.isfinite(values), "a finite number")
+    energy = METRICS["energy"].column(study.range_cycle)
+    negative = table[energy].to_numpy(dtype=float) < 0
+    _refuse_rows(path, table, energy, negative, "an energy >= 0 (a front design's)")
+    for topo in topologies:
+        space = study.space(topo)
+        mine = (table["topology"] == topo).to_numpy()
+        for variable in space.variables:
+            if variable.name not in table:
+                raise invalid(f"{path} columns", sorted(table.columns), f"also {variable.name}")
+            values = table[variable.name].to_numpy(dtype=float)
+            slack = 1e-9 * max(abs(variable.lower), abs(variable.upper))  # %.10g rounding
+            inside = (values >= variable.lower - slack) & (values <= variable.upper + slack)
+            _refuse_rows(
+                path,
+                table,
+                variable.name,
+                mine & ~inside,
+                f"{variable.lower:g} to {variable.upper:g} {variable.unit}, the design space "
+                f"of {topo} (study.json)",
+            )
+
+
+def _metric_columns(study: Study) -> list[str]:
+    """The columns of fronts.csv that hold a metric of each design (energy, 0-100, cost,
+    range on the study's range cycle, mass)."""
+    return [m.column(study.range_cycle) for m in METRICS.values()]
+
+
+def _check_names(path: Path, table: pd.DataFrame, study: Study, topologies: list[str]) -> None:
+    """Every row's case one of `study`'s and its topology one of `topologies`."""
+    cases = [c.name for c in study.cases]
+    for column, names in (("case", cases), ("topology", topologies)):
+        foreign = ~table[column].isin(names).to_numpy()
+        _refuse_rows(path, table, column, foreign, f"one of study.json's: {', '.join(names)}")
+
+
+def _refuse_rows(path: Path, table: pd.DataFrame, column: str, bad, allowed: str) -> None:
+    """A one-line error at the first row where `bad` is True, naming its line."""
+    bad = np.asarray(bad, dtype=bool)
+    if bad.any():
+        row = int(bad.argmax())
+        raise invalid(f"{path} {column} at line {row + 2}", table[column].iloc[row], allowed)
 
 
 def read_results(out: str | Path) -> SavedResults:
@@ -130,7 +232,11 @@ def read_results(out: str | Path) -> SavedResults:
         )
     optima = {o.name: _csv(out / f"{o.name}.csv") for o in study.optima}
     guidelines = _csv(out / GUIDELINES_FILE)
-    sweep_pareto = _designs(out / SWEEP_PARETO_FILE) if study.sweep.topologies else None
+    sweep_pareto = None
+    if study.sweep.topologies:
+        sweep_pareto = _designs(out / SWEEP_PARETO_FILE)
+        sweep = [topology(t).name for t in study.sweep.topologies]
+        check_designs(out / SWEEP_PARETO_FILE, sweep_pareto, study, sweep)
     conclusions = _optional_csv(out / CONCLUSIONS_FILE)
     return SavedResults(
         out,
@@ -160,8 +266,17 @@ def _json(out: Path, name: str) -> object:
 
 def _csv(path: Path, **read_csv) -> pd.DataFrame:
     """A table of a results folder, its text cells as they were before `files.write_csv`
-    neutralised them; a malformed (hand-edited) file is a one-line error."""
+    neutralised them; a malformed (hand-edited) file is a one-line error: one that is not a
+    regular file or is larger than `errors.MAX_INPUT_BYTES`, and one with a row of more or
+    fewer fields than its header (pandas would take a row's extra leading field as an index
+    and shift its columns), and one cut off (pandas writes a line break at the end), too."""
+    text = read_text(path, "results table")
+    if text and not text.endswith("\n"):
+        raise EvptError(
+            f"results folder {path.parent}: {path.name} is cut off (no line break at its end)"
+        )
     try:
+        check_csv_fields(text, f"{path}")
         return files.read_csv(path, **read_csv)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise _unreadable(path.parent, exc) from None
@@ -182,7 +297,7 @@ def read_designs(path: str | Path) -> pd.DataFrame:
 def _designs(path: Path) -> pd.DataFrame:
     """A table of designs (fronts.csv, sweep_front.csv), its text columns "" where empty, its
     `feasible` column read strictly as booleans and every other column numeric."""
-    text = {c: str for c in (*_TEXT_COLUMNS, "feasible")}
+    text = {c: str for c in (*_TEXT_COLUMNS, *_WORD_COLUMNS, "feasible")}
     table = _csv(path, dtype=text)
     for column in _TEXT_COLUMNS:
         if column in table:
