@@ -10,8 +10,18 @@ have no chain from one design to the next and LLVM vectorises them. To let it:
 - per-design numbers and state live in lane arrays on the stack (lanes.py), which LLVM knows
   alias nothing, and per-step cycle numbers are read once per step, outside the inner loops;
 - branches on a design's state are written as both sides computed and one chosen (selects);
-- table look-ups use unsigned indices (numba adds negative-index code for signed ones) and
-  take no array through a helper (helpers take and return numbers only);
+- a table look-up is two loops: the first makes each lane's cell (an unsigned 32-bit index
+  into the flat table, and the fractions) from its numbers, the next loads the values and
+  interpolates. Where vector gathers are fast (AVX-512, Intel's AVX2) the second loop gathers;
+  where LLVM rates them slow (AMD's Zen 1-3, NEON) it loads each lane's values on its own, and
+  the split keeps that to the loads: in one loop, LLVM made the whole chain that leads to an
+  index scalar (divisions and all) to feed the scalar loads. Unsigned, as numba adds
+  negative-index code for signed indices; made by way of int32, which AVX2 converts to in
+  vector form (a table has far fewer than 2^31 values). No array goes through a helper
+  (helpers take and return numbers only);
+- a choice between two lane arrays by a lane's sign (eq. (5)'s gear factors) is made on the
+  product with one of them, not by indexing: LLVM turns `a[j] if c else b[j]` into a load
+  from one of two addresses, which it cannot vectorise without a gather;
 - a failure is noted in lane arrays, one per place it can happen, and recorded (`_fail`, in
   the reference's order) by plain code after the step, which runs only if some design of the
   block failed there;
@@ -61,7 +71,14 @@ from evpowertrain.engine.columns import (
     TORQUE,
     VIOLATION,
 )
-from evpowertrain.engine.lanes import LANES, axle_lanes, int_lanes, lanes, stack_array
+from evpowertrain.engine.lanes import (
+    LANES,
+    axle_lanes,
+    int_lanes,
+    lanes,
+    stack_array,
+    uint32_axle_lanes,
+)
 from evpowertrain.model.motor_map import loss_in_cell_w
 from evpowertrain.model.torque_split import GOLDEN
 
@@ -230,7 +247,9 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
     w_wheel, t_wheel, electric, share, fade = lanes(), lanes(), lanes(), lanes(), lanes()
     grip, grip_up, grip_down, axle_torque = axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes()
     speed, envelope_nm, row_base, frac = axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes()
-    torque, machine_loss, idle_row, drawn_w = axle_lanes(), axle_lanes(), axle_lanes(), axle_lanes()
+    torque, machine_loss, drawn_w = axle_lanes(), axle_lanes(), axle_lanes()
+    env_cell, env_frac = uint32_axle_lanes(), axle_lanes()
+    loss_cell, loss_frac, idle_cell = uint32_axle_lanes(), axle_lanes(), uint32_axle_lanes()
     for j in range(2 * LANES):
         grip[j] = grip_up[j] = grip_down[j] = 0.0
     for j in range(LANES):
@@ -327,13 +346,17 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                     i, fx = grid_cell(min(u, 1.0) * top_u, top_u)
                     ei, ef = grid_cell(u * top_e, top_e)
                     e0 = env_at[at] + ei + (0.0 if t_wheel[j] >= 0.0 else generating)
-                    e0_u = np.uint64(e0)
-                    env = ((1.0 - ef) * envelope[e0_u] + ef * envelope[e0_u + one]) * peak[at]
+                    env_cell[at] = np.uint32(np.int32(e0))
+                    env_frac[at] = ef
                     speed[at] = w_machine
-                    envelope_nm[at] = 0.0 if w_machine > top else env
                     row_base[at] = loss_at[at] + i * nt
-                    idle_row[at] = idle_at[at] + i
+                    idle_cell[at] = np.uint32(np.int32(idle_at[at] + i))
                     frac[at] = fx
+                for j in range(LANES):
+                    at = a * LANES + j
+                    e0_u, ef = env_cell[at], env_frac[at]
+                    env = ((1.0 - ef) * envelope[e0_u] + ef * envelope[e0_u + one]) * peak[at]
+                    envelope_nm[at] = 0.0 if speed[at] > w_max[at] else env
             # Wheel torque of each axle: eq. (20) where both axles drive, (21) in braking.
             splits = 0
             for j in range(LANES):
@@ -345,14 +368,15 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                 share[j] = brake[j] if both[j] > 0.0 and t < 0.0 else s
             if splits > 0:  # eq. (20), as torque_split.best_front_share, lane by lane, with
                 # the reference's arithmetic: its argmin must not flip on a rounding
-                for at in range(2 * LANES):
-                    j = at % LANES
-                    t = t_wheel[j]
-                    cap[at] = machines[at] * envelope_nm[at] * gear[at] * eff[at]
-                    grip_cap = min(cap[at], grip[at])
-                    lim[at] = grip_cap if adhesion[j] > 0.0 else cap[at]
-                    slope[at] = t / split_divisor[at] / peak[at] * half
-                    shaft_per_share[at] = t * w_wheel[j] / eff[at]
+                for a in range(2):
+                    for j in range(LANES):
+                        at = a * LANES + j
+                        t = t_wheel[j]
+                        cap_a = machines[at] * envelope_nm[at] * gear[at] * eff[at]
+                        cap[at] = cap_a
+                        lim[at] = min(cap_a, grip[at]) if adhesion[j] > 0.0 else cap_a
+                        slope[at] = t / split_divisor[at] / peak[at] * half
+                        shaft_per_share[at] = t * w_wheel[j] / eff[at]
                 found = 0
                 for j in range(LANES):
                     t = t_wheel[j]
@@ -408,15 +432,21 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                             sa[j], sc[j], x1[j], x2[j] = a_, c_, new_x1, new_x2
                             xq = new_x1 if go_left else new_x2
                             x[j] = split_lo[j] if split_flat[j] > 0.0 else xq
-                    for j in range(LANES):  # the input power of both axles there
-                        total = 0.0
+                    for j in range(LANES):  # the input power of both axles there: cells ...
                         for a in range(2):
                             at = a * LANES + j
                             part = x[j] if a == 0 else 1.0 - x[j]
                             ci, cf = grid_cell(half + slope[at] * part, top_y)
-                            base = np.uint64(row_base[at] + ci)
+                            loss_cell[at] = np.uint32(np.int32(row_base[at] + ci))
+                            loss_frac[at] = cf
+                    for j in range(LANES):  # ... and look-ups
+                        total = 0.0
+                        for a in range(2):
+                            at = a * LANES + j
+                            part = x[j] if a == 0 else 1.0 - x[j]
+                            base = loss_cell[at]
                             grid = _bilinear(
-                                frac[at], cf, loss[base], loss[base + one],
+                                frac[at], loss_frac[at], loss[base], loss[base + one],
                                 loss[base + nt_u], loss[base + nt_u + one],
                             )  # fmt: skip
                             total += shaft_per_share[at] * part + grid * loss_scale[at]
@@ -461,7 +491,11 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                     tw = axle_torque[at]
                     per = tw * per_machine[at]
                     traction = tw >= 0.0
-                    needed = per * (up_factor[at] if per >= 0.0 else down_factor[at])
+                    # eq. (5): per * up_factor where per >= 0, else per * down_factor, told by
+                    # the product's sign (per's, as the factors are > 0; they differ only for
+                    # a |per| so small that the product underflows to 0, below 1e-300 N m)
+                    needed = per * up_factor[at]
+                    needed = needed if needed >= 0.0 else per * down_factor[at]
                     env = envelope_nm[at]
                     grip_a = grip[at]
                     adh = adhesion[j] > 0.0
@@ -476,16 +510,9 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                     regen = max(regen * fade[j], env)
                     t_m = drive if traction else regen
                     ci, cf = grid_cell(t_m * to_column[at] + half, top_y)
-                    base = np.uint64(row_base[at] + ci)
-                    grid = _bilinear(
-                        frac[at], cf, loss[base], loss[base + one],
-                        loss[base + nt_u], loss[base + nt_u + one],
-                    )  # fmt: skip
+                    loss_cell[at] = np.uint32(np.int32(row_base[at] + ci))
+                    loss_frac[at] = cf
                     torque[at] = t_m
-                    machine_loss[at] = grid * loss_scale[at]
-                    drawn = machines[at] * t_m * speed[at] + machine_loss[at]
-                    drawn_w[at] = drawn
-                    coasts += not traction and drawn > 0.0
                     fail = TORQUE if over else OK
                     fail = ADHESION if tyres else fail
                     fail = fail if traction and machines[at] > 0.0 else OK
@@ -495,6 +522,17 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                     limit[place] = grip_a * per_radius[j] if tyres else env
                     found += fail != OK
                 hits[_AXLE + a] = found
+                for j in range(LANES):
+                    at = a * LANES + j
+                    base = loss_cell[at]
+                    grid = _bilinear(
+                        frac[at], loss_frac[at], loss[base], loss[base + one],
+                        loss[base + nt_u], loss[base + nt_u + one],
+                    )  # fmt: skip
+                    machine_loss[at] = grid * loss_scale[at]
+                    drawn = machines[at] * torque[at] * speed[at] + machine_loss[at]
+                    drawn_w[at] = drawn
+                    coasts += not axle_torque[at] >= 0.0 and drawn > 0.0
             if coasts > 0:  # ... braking that would draw power: spinning idle, if that costs less
                 for a in range(2):
                     if not any_axle[a]:
@@ -502,7 +540,7 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                     for j in range(LANES):
                         at = a * LANES + j
                         fx = frac[at]
-                        r0 = np.uint64(idle_row[at])
+                        r0 = idle_cell[at]
                         idle_loss = ((1.0 - fx) * idle[r0] + fx * idle[r0 + one]) * loss_scale[at]
                         drawn = drawn_w[at]
                         coast = axle_torque[at] < 0.0 and drawn > 0.0 and drawn > idle_loss
@@ -517,7 +555,8 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
                     tw = axle_torque[at]
                     w = w_wheel[j]
                     shaft_nm = machines[at] * torque[at]
-                    at_wheel = shaft_nm * (wheel_up[at] if shaft_nm >= 0.0 else wheel_down[at])
+                    at_wheel = shaft_nm * wheel_up[at]  # (chosen on the product, as above)
+                    at_wheel = at_wheel if at_wheel >= 0.0 else shaft_nm * wheel_down[at]
                     friction = 0.0 if tw >= 0.0 else max(0.0, (at_wheel - tw) * w)
                     shaft = shaft_nm * speed[at]
                     driven = machines[at] > 0.0

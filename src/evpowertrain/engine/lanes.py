@@ -58,6 +58,9 @@ int_lanes = stack_array(types.int64, LANES, "int_lanes")
 bool_lanes = stack_array(types.boolean, LANES, "bool_lanes")
 #: A uint64 lane array on the caller's stack (uninitialised), for table indices.
 uint_lanes = stack_array(types.uint64, LANES, "uint_lanes")
+#: A uint32 lane array on the caller's stack (uninitialised), for table indices made in a loop
+#: of their own (block_kernel.py says why).
+uint32_lanes = stack_array(types.uint32, LANES, "uint32_lanes")
 #: A float64 array of a lane per axle: front [0, LANES), rear [LANES, 2 LANES).
 axle_lanes = stack_array(types.float64, 2 * LANES, "axle_lanes")
 #: An int64 array of a lane per axle.
@@ -66,3 +69,5 @@ int_axle_lanes = stack_array(types.int64, 2 * LANES, "int_axle_lanes")
 bool_axle_lanes = stack_array(types.boolean, 2 * LANES, "bool_axle_lanes")
 #: A uint64 array of a lane per axle, for table indices.
 uint_axle_lanes = stack_array(types.uint64, 2 * LANES, "uint_axle_lanes")
+#: A uint32 array of a lane per axle, for table indices made in a loop of their own.
+uint32_axle_lanes = stack_array(types.uint32, 2 * LANES, "uint32_axle_lanes")
