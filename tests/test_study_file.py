@@ -353,3 +353,20 @@ def test_the_study_a_run_saved_keeps_where_its_paths_started(tmp_path):
     assert saved["base_dir"] == str(tmp_path.resolve())
     again = study_from_dict(saved, "study.json")
     assert again == study and again.base_vehicle.body.kerb_mass_kg == 1700.0
+
+
+def test_a_json_input_that_gives_a_key_twice_is_refused(tmp_path):
+    """JSON keeps the last of two equal keys without a word: a motor map (or study.json, or a
+    parameters.json) that gives one twice is refused, naming the file and the key."""
+    text = (resources.files("evpowertrain") / "data" / "leaf_baseline.toml").read_text()
+    (tmp_path / "car.toml").write_text(text.replace("leaf_em57.json", "machine.json"))
+    raw = (resources.files("evpowertrain") / "data" / "maps" / "leaf_em57.json").read_text()
+    assert raw.count('"rated_power_kw": ') == 1
+    twice = raw.replace('"rated_power_kw": ', '"rated_power_kw": 160.0, "rated_power_kw": ', 1)
+    (tmp_path / "machine.json").write_text(twice)
+    (tmp_path / "s.toml").write_text(HEAD + 'vehicle = "car.toml"\n')
+    with pytest.raises(EvptError) as info:
+        load_study(tmp_path / "s.toml").base_vehicle.central_map  # noqa: B018
+    assert "machine.json = \"key 'rated_power_kw' twice\" is not allowed: each key once" in str(
+        info.value
+    )
