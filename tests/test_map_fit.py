@@ -423,8 +423,8 @@ BAD = {
     r"one per header column",
     "a field too few": r"tables\.fe \(fe\.csv\) line 6 = '5 fields' is not allowed: 6, one per "
     r"header column",
-    "data file a link to /dev/zero": r"tables\.system data file = '.*system\.csv' is not allowed: a "
-    r"regular file, not a character device",
+    "data file a link to /dev/zero": r"tables\.system data file = '.*system\.csv' is not "
+    r"allowed: a regular file, not a character device",
     "data file a FIFO": r"tables\.fe data file = '.*fe\.csv' is not allowed: a regular file, not "
     r"a FIFO",
     "data file a folder": r"tables\.fe data file = '.*fe\.csv' is not allowed: a regular file, "
