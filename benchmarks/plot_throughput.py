@@ -60,6 +60,9 @@ def plot(result: dict, path: Path) -> Path:
     for ax in list(axes.flat)[len(presets) :]:
         ax.set_visible(False)
     cpu = result.get("cpu", {}).get("model", "")
+    target = result.get("cpu", {}).get("target")  # (runs before issue 14 have none)
+    if target:
+        cpu = f"{cpu}, code for {target['cpu']} ({target['vector_registers']})"
     steal = result.get("cpu_steal_share")
     note = f"{cpu}; steal {100 * steal:.0f} %" if steal is not None else cpu
     fig.suptitle(f"CADC + NEDC + 0-100 km/h per design (objectives.metrics)\n{note}", fontsize=9)

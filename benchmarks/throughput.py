@@ -2,7 +2,7 @@
 sizes, beside FASTSim 3.1 in the same run.
 
     python benchmarks/throughput.py [--designs 2000] [--batch-sizes 64,256,1000,4000,16000,100000]
-        [--threads 1,2] [--seconds 1] [--json] [--figure PATH] [--no-fastsim]
+        [--threads 1,2] [--seconds 1] [--cpu NAME] [--json] [--figure PATH] [--no-fastsim]
 
 A design evaluation is CADC + NEDC + the 0-100 km/h run of one design of the packaged LEAF
 (machine power, gear ratio and battery drawn around the case study, fixed seed; see
@@ -23,7 +23,19 @@ until each has run `--seconds` (at least one call), so that both see the same ma
 
 `acceptance` collects issue 11's targets at the `--designs` batch: the SM-SA and DM-DA
 block/reference ratios at two threads, their evaluations/s (the table, as the targets were set)
-and SM-SA's ns per CADC step on one thread, each with its target and whether it is met.
+and SM-SA's ns per CADC step on one thread, each with its target and whether it is met;
+`acceptance_issue_14` issue 14's (SM-SA's table evaluations/s on two threads, its ns per CADC
+step on one), the same way. `headline` gathers, per topology at `--designs`, what a reader
+compares between machines: the table's evaluations/s (block kernel, two threads), the
+optimiser's on one thread, ns per CADC design-step of both kernels on one thread, and the
+block/reference ratios on one and two threads; the plain-text report prints it first.
+
+`--cpu NAME` measures code compiled for another CPU on this one: it runs the benchmark with
+NUMBA_CPU_NAME=NAME and NUMBA_CPU_FEATURES= (empty: the named CPU's own instruction sets; with
+NUMBA_CPU_NAME alone numba keeps the host's, e.g. AVX-512 code tuned for Zen 3), as
+engine/codegen.py explains. `cpu.target` says what the code was compiled for (`cpu`, where its
+`features` come from) and what a loop over lanes compiles to there (`vector_registers`,
+`gathers`), beside the processor it ran on (`model`, `llvm_cpu`, `simd_flags`).
 
 Legacy keys, as before: `designs_per_s` (the table with the default kernel, all threads, at
 `--designs`), `steps_per_s` and `steps_per_s_one_thread` (the SM-SA batch over UDDS through
@@ -59,6 +71,7 @@ import numpy as np
 
 import evpowertrain as evpt
 from evpowertrain import engine
+from evpowertrain.engine import codegen
 from evpowertrain.evaluation import engine_inputs
 from evpowertrain.model.design import DesignBatch
 from evpowertrain.optimisation import objectives
@@ -117,6 +130,13 @@ TARGETS = (
     ("sm_sa_evals_per_s", ">=", 20_000.0),
     ("dm_da_evals_per_s", ">=", 6_000.0),
     ("sm_sa_ns_per_step_1t_cadc", "<=", 15.0),
+)
+
+
+# Issue 14's acceptance targets (AVX2 without fast gathers: Zen 3, or --cpu znver3).
+TARGETS_ISSUE_14 = (
+    ("sm_sa_evals_per_s", ">=", 20_000.0),
+    ("sm_sa_ns_per_step_1t_cadc", "<=", 18.0),
 )
 
 
@@ -238,7 +258,63 @@ def cpu_description() -> dict:
         "simd_flags": [f for f in SIMD_FLAGS if f in flags],
         "simd_flags_missing": [f for f in SIMD_FLAGS if f not in flags],
         "llvm_cpu": llvm_cpu,
+        "target": codegen.target(),
     }
+
+
+def _get(node, *keys):
+    """node[keys[0]][keys[1]]..., or None where a key is missing."""
+    for key in keys:
+        if not isinstance(node, dict) or key not in node:
+            return None
+        node = node[key]
+    return node
+
+
+def headline(result: dict) -> dict:
+    """Per topology at the `--designs` batch: the table's evaluations/s (block kernel, two
+    threads), the optimiser's evaluations/s (block, one thread), ns per CADC design-step (block
+    and reference, one thread) and the block/reference ratios (one and two threads); None
+    where this run did not measure one."""
+    n = str(result["batch_designs"])
+    out = {}
+    for preset, by_kernel in result["sweep"].items():
+        out[preset] = {
+            "table_evals_per_s_2t": _get(result, "table", preset, "block", "2"),
+            "evals_per_s_1t": _get(by_kernel, "block", "1", n, "evals_per_s"),
+            "ns_per_step_1t_cadc": _get(by_kernel, "block", "1", n, "ns_per_step_cadc"),
+            "reference_ns_per_step_1t_cadc": _get(
+                by_kernel, "reference", "1", n, "ns_per_step_cadc"
+            ),
+            "ratio_1t": _get(result, "ratios", preset, "1", n),
+            "ratio_2t": _get(result, "ratios", preset, "2", n),
+        }
+    return out
+
+
+def _judged(values: dict, targets) -> dict:
+    out = {}
+    for key, sense, target in targets:
+        value = values[key]
+        met = None if value is None else (value >= target if sense == ">=" else value <= target)
+        out[key] = {"value": value, "target": f"{sense} {target:g}", "met": met}
+    return out
+
+
+def acceptance_issue_14(result: dict) -> dict:
+    """Issue 14's targets from this run's figures at the `--designs` batch, as `acceptance`;
+    they are set for code compiled for AVX2 without fast gathers (`cpu` says for what)."""
+    n = str(result["batch_designs"])
+    values = {
+        "sm_sa_evals_per_s": _get(result, "table", "SM-SA", "block", "2"),
+        "sm_sa_ns_per_step_1t_cadc": _get(
+            result, "sweep", "SM-SA", "block", "1", n, "ns_per_step_cadc"
+        ),
+    }
+    out = {"batch_designs": result["batch_designs"], "kernel": "block"}
+    out["cpu"] = result["cpu"]["target"]["cpu"]
+    out.update(_judged(values, TARGETS_ISSUE_14))
+    return out
 
 
 def acceptance(result: dict) -> dict:
@@ -246,26 +322,17 @@ def acceptance(result: dict) -> dict:
     (None where this run did not measure a figure, e.g. two threads on a one-core machine)."""
     n = str(result["batch_designs"])
 
-    def get(*keys):
-        node = result
-        for key in keys:
-            if not isinstance(node, dict) or key not in node:
-                return None
-            node = node[key]
-        return node
-
     values = {
-        "sm_sa_ratio_2t": get("ratios", "SM-SA", "2", n),
-        "dm_da_ratio_2t": get("ratios", "DM-DA", "2", n),
-        "sm_sa_evals_per_s": get("table", "SM-SA", "block", "2"),
-        "dm_da_evals_per_s": get("table", "DM-DA", "block", "2"),
-        "sm_sa_ns_per_step_1t_cadc": get("sweep", "SM-SA", "block", "1", n, "ns_per_step_cadc"),
+        "sm_sa_ratio_2t": _get(result, "ratios", "SM-SA", "2", n),
+        "dm_da_ratio_2t": _get(result, "ratios", "DM-DA", "2", n),
+        "sm_sa_evals_per_s": _get(result, "table", "SM-SA", "block", "2"),
+        "dm_da_evals_per_s": _get(result, "table", "DM-DA", "block", "2"),
+        "sm_sa_ns_per_step_1t_cadc": _get(
+            result, "sweep", "SM-SA", "block", "1", n, "ns_per_step_cadc"
+        ),
     }
     out = {"batch_designs": result["batch_designs"], "kernel": "block"}
-    for key, sense, target in TARGETS:
-        value = values[key]
-        met = None if value is None else (value >= target if sense == ">=" else value <= target)
-        out[key] = {"value": value, "target": f"{sense} {target:g}", "met": met}
+    out.update(_judged(values, TARGETS))
     return out
 
 
@@ -382,8 +449,10 @@ def measure(
         for preset, by_t in ratios.items()
     }
     result["feasible_share"] = feasible_share
-    result["acceptance"] = acceptance(result)
     result["cpu"] = cpu_description()
+    result["headline"] = headline(result)
+    result["acceptance"] = acceptance(result)
+    result["acceptance_issue_14"] = acceptance_issue_14(result)
     result["machine"] = {
         "cpus": os.cpu_count(),
         "numba_threads": threads,
@@ -426,6 +495,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--seconds", type=float, default=1.0, help="minimum timed seconds per kernel and point"
     )
+    parser.add_argument(
+        "--cpu",
+        metavar="NAME",
+        help="compile for this CPU (LLVM's name, e.g. znver3) with its own instruction sets: "
+        "NUMBA_CPU_NAME=NAME NUMBA_CPU_FEATURES= (the run starts again with them set)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--figure", type=Path, help="draw the sweep into this PNG or SVG")
     parser.add_argument("--no-fastsim", action="store_true", help="skip the FASTSim reference")
@@ -437,6 +512,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     args = parser.parse_args(argv)
+    if args.cpu and (
+        os.environ.get("NUMBA_CPU_NAME") != args.cpu or os.environ.get("NUMBA_CPU_FEATURES") != ""
+    ):  # numba reads them once, on import: start again with them set
+        env = {**os.environ, "NUMBA_CPU_NAME": args.cpu, "NUMBA_CPU_FEATURES": ""}
+        given = sys.argv[1:] if argv is None else argv
+        os.execve(sys.executable, [sys.executable, str(Path(__file__).resolve()), *given], env)
     if args.designs < 1 or args.seconds <= 0:
         parser.error("--designs must be >= 1 and --seconds > 0")
     most = numba.config.NUMBA_NUM_THREADS
@@ -480,9 +561,38 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _number(value, digits: int = 0) -> str:
+    return "-" if value is None else f"{value:,.{digits}f}"
+
+
 def report(result: dict) -> None:
     """The run in words and tables, on stdout."""
     n = result["batch_designs"]
+    cpu = result["cpu"]
+    target = cpu["target"]
+    print(
+        f"CPU: {cpu['model']} ({cpu['llvm_cpu']}); code compiled for {target['cpu']} "
+        f"(instruction sets: {target['features']}), loops over lanes in "
+        f"{target['vector_registers']}, look-ups {'' if target['gathers'] else 'not '}gathered"
+    )
+    if os.environ.get("NUMBA_CPU_NAME") and os.environ.get("NUMBA_CPU_FEATURES") is None:
+        print(
+            "  (NUMBA_CPU_NAME without NUMBA_CPU_FEATURES: the host's instruction sets with "
+            "that CPU's tuning; --cpu NAME gives the CPU's own)"
+        )
+    print(
+        f"headline, batches of {n}: designs/s (the table, block kernel, 2 threads), "
+        "optimiser's designs/s and ns per CADC design-step (1 thread, block / reference), "
+        "block/reference ratio (1 and 2 threads):"
+    )
+    for preset, row in result["headline"].items():
+        print(
+            f"  {preset:7s} {_number(row['table_evals_per_s_2t']):>8s} /s (2t)  "
+            f"{_number(row['evals_per_s_1t']):>8s} /s (1t)  "
+            f"{_number(row['ns_per_step_1t_cadc'], 2)} / "
+            f"{_number(row['reference_ns_per_step_1t_cadc'], 2)} ns/step (1t)  "
+            f"ratio {_number(row['ratio_1t'], 2)} (1t) {_number(row['ratio_2t'], 2)} (2t)"
+        )
     print(f"design evaluations per second (CADC + NEDC + 0-100, the table, batches of {n}):")
     for preset, rate in result["designs_per_s"].items():
         print(f"  {preset:7s} {rate:>10,}")
@@ -504,8 +614,7 @@ def report(result: dict) -> None:
         f"{result['machine']['numba_threads']} threads, "
         f"{result['steps_per_s_one_thread']:,} on one"
     )
-    cpu = result["cpu"]
-    print(f"CPU: {cpu['model']} ({cpu['llvm_cpu']}), SIMD: {' '.join(cpu['simd_flags'])}")
+    print(f"SIMD flags of the CPU it ran on: {' '.join(cpu['simd_flags'])}")
     if "cpu_steal_share" in result:
         print(
             f"CPU time taken by the hypervisor during the run (steal): "
@@ -517,10 +626,11 @@ def report(result: dict) -> None:
             f"{result['fastsim_steps_per_s']:,} steps/s; ratio {result['ratio_to_fastsim']} "
             f"(one thread: {result['ratio_one_thread_to_fastsim']})"
         )
-    print("acceptance (issue 11):")
-    for key, row in result["acceptance"].items():
-        if isinstance(row, dict):
-            print(f"  {key:27s} {row['value']!s:>12} {row['target']:>10s}  met: {row['met']}")
+    for title, key in (("issue 11", "acceptance"), ("issue 14", "acceptance_issue_14")):
+        print(f"acceptance ({title}):")
+        for name, row in result[key].items():
+            if isinstance(row, dict):
+                print(f"  {name:27s} {row['value']!s:>12} {row['target']:>10s}  met: {row['met']}")
 
 
 if __name__ == "__main__":

@@ -3,8 +3,6 @@ the same results on random designs of every topology, every packaged cycle and e
 (adhesion, regeneration fade, overspeed, an empty or weak battery), for batches that do and do
 not fill their blocks; and its inner loops in the CPU's vector units."""
 
-import math
-import re
 import subprocess
 import sys
 
@@ -12,13 +10,12 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from numba import njit
 from test_engine import TOPOLOGIES, cycles, designs
 
 import evpowertrain as evpt
 from evpowertrain import engine
-from evpowertrain.engine import block_kernel, cycle_kernel
-from evpowertrain.engine.lanes import LANES, lanes, uint32_lanes
+from evpowertrain.engine import block_kernel, codegen, cycle_kernel
+from evpowertrain.engine.lanes import LANES
 from evpowertrain.engine.records import cycle_outputs, cycle_steps, pack
 from evpowertrain.errors import EvptError
 from evpowertrain.evaluation import engine_inputs
@@ -178,118 +175,39 @@ def test_an_unknown_kernel_is_refused_with_the_choices(leaf):
         engine.run_cycle(inputs, evpt.load_cycle("nedc"), kernel="fast")
 
 
-def _packed(ops):
-    """Packed double-precision instructions `ops` (alternatives of a regular expression) on
-    each kind of vector register, by its name."""
-    return {
-        "zmm": re.compile(rf"\bv?(?:{ops})pd\b[^\n]*%zmm"),
-        "ymm": re.compile(rf"\bv?(?:{ops})pd\b[^\n]*%ymm"),
-        "xmm": re.compile(rf"\bv?(?:{ops})pd\b[^\n]*%xmm"),
-        "sve": re.compile(rf"\bf(?:{ops})\s+z\d+\.d\b"),
-        "neon": re.compile(rf"\bf(?:{ops})\s+v\d+\.2d\b"),
-    }
-
-
-# What a loop over a block's designs compiles to where LLVM vectorises it: packed double-
-# precision arithmetic, on vector registers as wide as it uses for such loops on the CPU it
-# compiles for (numba's target: the host, or NUMBA_CPU_NAME with NUMBA_CPU_FEATURES). x86 has
-# xmm (SSE2, 2 doubles), ymm (AVX2, 4) and zmm (AVX-512, 8); ARM NEON's v registers hold 2
-# (".2d"), SVE's z registers a multiple of 2 (".d"). A scalar loop uses none of them.
-PACKED = _packed(r"add|sub|mul|div|max|min|sqrt|fn?m(?:add|sub)\d{3}|maxnm|minnm|mla|mls|mad|msb")
-SQRT = _packed("sqrt")
-# A call to a library function for the square root (which keeps a loop scalar): numba calls
-# one by its address (movabsq $sqrt, %rax; callq *%rax).
-SQRT_CALL = re.compile(r"\b(?:call\w*|bl|movabsq)\s[^\n]*\bsqrt\b")
-# A vector gather (a load of each lane from an address of its own): AVX2 and AVX-512's
-# vgatherdpd/vgatherqpd, SVE's ld1d with a vector of offsets.
-GATHER = re.compile(r"\bvgather[dq]pd\b|\bld1d\s+\{\s*z\d+\.d\s*\},[^\n]*\[[^\n]*z\d+\.d")
-
-
-def machine_code(kernel, *args):
-    """The machine code of `kernel` compiled afresh (numba does not show the code of a
-    function it loaded from its cache), for the CPU numba compiles for."""
-    fresh = njit(error_model="numpy")(kernel.py_func if hasattr(kernel, "py_func") else kernel)
-    fresh(*args)
-    return fresh.inspect_asm(fresh.signatures[0])
-
-
-def _probe_arithmetic(x, steps, out):
-    """The block kernel's shape at its simplest: lane arrays, a step loop, a loop over lanes."""
-    a, total = lanes(), lanes()
-    for j in range(LANES):
-        a[j] = x[j]
-        total[j] = 0.0
-    for k in range(steps.size):
-        s = steps[k]
-        for j in range(LANES):
-            total[j] += a[j] * s + math.sqrt(a[j] * s) / (a[j] + s)
-    for j in range(LANES):
-        out[j] = total[j]
-
-
-def _probe_lookup(table, x, steps, out):
-    """The same with a table look-up, its index made in a loop of its own (as the block
-    kernel's are): gathered where LLVM rates vector gathers worth it for the CPU."""
-    cell, total = uint32_lanes(), lanes()
-    for j in range(LANES):
-        total[j] = 0.0
-    for k in range(steps.size):
-        s = steps[k]
-        for j in range(LANES):
-            cell[j] = np.uint32(np.int32(x[j] * s))
-        for j in range(LANES):
-            c = cell[j]
-            total[j] += (1.0 - x[j]) * table[c] + x[j] * table[c + np.uint64(1)]
-    for j in range(LANES):
-        out[j] = total[j]
-
-
-def vector_form(asm):
-    """The vector registers (a key of PACKED) the most packed arithmetic of `asm` uses, or
-    None where it has none."""
-    counts = {form: len(pattern.findall(asm)) for form, pattern in PACKED.items()}
-    form = max(counts, key=counts.get)
-    return form if counts[form] > 0 else None
-
-
 def test_block_kernel_loops_run_in_vector_instructions(leaf):
-    # What is checked is the same on every CPU, in the CPU's own terms: the block kernel's
-    # inner loops run in vector registers as wide as LLVM gives a plain loop over the lanes
-    # (a probe compiled for the same CPU); and its look-ups are gathers where LLVM gathers
-    # the probe's (AVX-512, Intel's AVX2; not AMD's Zen 1-3 or NEON, where it loads each
-    # lane's value on its own).
-    x = np.linspace(0.1, 0.9, LANES)
-    steps = np.linspace(1.0, 2.0, 5)
-    probe = machine_code(_probe_arithmetic, x, steps, np.empty(LANES))
-    form = vector_form(probe)
+    # What is checked is the same on every CPU, in the CPU's own terms (engine/codegen.py):
+    # the block kernel's inner loops run in vector registers as wide as LLVM gives a plain
+    # loop over the lanes (a probe compiled for the same CPU); and its look-ups are gathers
+    # where LLVM gathers the probe's look-up (AVX-512, Intel's AVX2), not where it rates
+    # gathers slow and loads each lane's value on its own (AMD's Zen 1-3, NEON).
+    probe, lookup = codegen.probe_code()
+    form = codegen.vector_form(probe)
     if form is None:
         pytest.skip("LLVM vectorises no loop of doubles for this CPU (no vector unit it uses)")
-    inputs = engine_inputs(leaf, random_batch(LANES, seed=5))
-    r = pack(inputs)
-    cycle = cycle_steps(evpt.load_cycle("nedc"))
-    block = machine_code(
-        block_kernel.simulate_block, 0, r.designs, r.maps, r.battery, r.split, cycle,
+    r = pack(engine_inputs(leaf, random_batch(LANES, seed=5)))
+    steps = cycle_steps(evpt.load_cycle("nedc"))
+    block = codegen.machine_code(
+        block_kernel.simulate_block, 0, r.designs, r.maps, r.battery, r.split, steps,
         cycle_outputs(LANES),
     )  # fmt: skip
-    reference = machine_code(
-        cycle_kernel.simulate_design, 0, r.designs, r.maps, r.battery, r.split, cycle,
+    reference = codegen.machine_code(
+        cycle_kernel.simulate_design, 0, r.designs, r.maps, r.battery, r.split, steps,
         cycle_outputs(LANES),
     )  # fmt: skip
-    packed = len(PACKED[form].findall(block))
+    packed = codegen.PACKED[form]
     # Each of the block kernel's dozen inner loops is vectorised into tens of packed
-    # operations (about 300 with SSE2's 2 doubles a register, 800-1,100 with AVX2 or
+    # operations (about 300 with SSE2's two doubles a register, 800-1,100 with AVX2 or
     # AVX-512); the reference, one design at a time, has next to none.
-    assert packed >= 250, (form, packed)
-    assert packed >= 10 * max(len(PACKED[form].findall(reference)), 1), form
+    assert len(packed.findall(block)) >= 250, (form, len(packed.findall(block)))
+    assert len(packed.findall(block)) >= 10 * max(len(packed.findall(reference)), 1), form
     # The battery's square root: never a library call (which kept its loop scalar once), and
-    # packed where the probe's is (with SSE2's two doubles a register LLVM packs neither).
-    assert not SQRT_CALL.search(block), "the battery's root is a library call"
-    if SQRT[form].search(probe):
-        assert SQRT[form].search(block), f"the battery's root is not vectorised ({form})"
-    table = np.linspace(0.0, 1.0, 8)
-    lookup = machine_code(_probe_lookup, table, x, steps, np.empty(LANES))
-    if GATHER.search(lookup):  # the look-ups: gathers, as the probe's
-        assert len(GATHER.findall(block)) >= 10, "the look-ups are not gathers"
+    # packed where the probe's is (with SSE2's two doubles a register, LLVM packs neither).
+    assert not codegen.SQRT_CALL.search(block), "the battery's root is a library call"
+    if codegen.SQRT[form].search(probe):
+        assert codegen.SQRT[form].search(block), f"the battery's root is not vectorised ({form})"
+    if codegen.GATHER.search(lookup):  # the look-ups: gathers, as the probe's
+        assert len(codegen.GATHER.findall(block)) >= 10, "the look-ups are not gathers"
 
 
 SIMULATE_TWICE = """

@@ -13,6 +13,8 @@ One concept a module:
 - `records`: the kernels' records (numba-compatible NamedTuples), and the one place they are
   built, by field name;
 - `lanes`: small arrays on the stack, a lane per design of a block;
+- `codegen`: what the block kernels compile to on the CPU numba compiles for (vector
+  registers, gathers), for the codegen test and the benchmark;
 - `cycle_kernel`: the cycle simulation, eq. (1)-(21) and (8)-(13), one design step by step (the
   reference, and the per-step trace);
 - `block_kernel`: the same, a block of designs at a time (the default);
