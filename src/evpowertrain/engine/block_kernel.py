@@ -78,6 +78,7 @@ from evpowertrain.engine.lanes import (
     lanes,
     stack_array,
     uint32_axle_lanes,
+    uint32_lanes,
 )
 from evpowertrain.model.motor_map import loss_in_cell_w
 from evpowertrain.model.torque_split import GOLDEN
@@ -232,6 +233,7 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
     # The OCV table's segment each design is in, and its ends (V): SOC moves through a segment
     # in hundreds of steps, so its look-up is made again only when it leaves it.
     ocv_cell, ocv_low, ocv_high = lanes(), lanes(), lanes()
+    ocv_now, ocv_frac, ocv_index = lanes(), lanes(), uint32_lanes()
     e_kinetic, e_potential, e_rolling, e_aero = lanes(), lanes(), lanes(), lanes()
     e_gear, e_machine, e_friction = lanes(), lanes(), lanes()
     e_cells, e_terminal, e_battery, e_aux = lanes(), lanes(), lanes(), lanes()
@@ -569,18 +571,21 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
         for j in range(LANES):
             oi, of = grid_cell(soc[j] * top_soc, top_soc)
             moved += oi != ocv_cell[j]
+            ocv_now[j] = oi
+            ocv_frac[j] = of
         if moved > 0:
             for j in range(LANES):
-                oi, of = grid_cell(soc[j] * top_soc, top_soc)
-                o0 = np.uint64(oi)
-                ocv_cell[j] = oi
+                ocv_cell[j] = ocv_now[j]
+                ocv_index[j] = np.uint32(np.int32(ocv_now[j]))
+            for j in range(LANES):
+                o0 = ocv_index[j]
                 ocv_low[j] = ocv_table[o0]
                 ocv_high[j] = ocv_table[o0 + one]
         found = 0
         for j in range(LANES):
             p_bat = electric[j] + aux[j]
             r = r_bat[j]
-            oi, of = grid_cell(soc[j] * top_soc, top_soc)
+            of = ocv_frac[j]
             ocv = (ocv_low[j] + of * (ocv_high[j] - ocv_low[j])) * cells_series[j]
             most = ocv * ocv * quarter_per_r[j]
             short = ocv * ocv - 4.0 * p_bat * r < 0.0
@@ -597,14 +602,18 @@ def simulate_block(first, designs, maps, battery, split, steps, out):
             e_aux[j] += aux[j] * step
             left_soc = soc[j] - current * (step * per_charge[j])
             soc[j] = left_soc
-            empty, full = left_soc < 0.0, left_soc > 1.0
-            at = _CHARGE * LANES + j
-            code[at] = DEPLETED if empty else (OVERCHARGED if full else OK)
-            value[at] = -left_soc if empty else left_soc
-            limit[at] = 0.0 if empty else 1.0
-            found += short or empty or full
+            found += short or left_soc < 0.0 or left_soc > 1.0
         hits[_BATTERY] = found  # (both battery places: the loop below looks at each)
         hits[_CHARGE] = found
+        if found > 0:  # the state of charge's place (in a loop of its own: in the one above,
+            # LLVM made its choices into masked stores, which are slow on AMD's Zen)
+            for j in range(LANES):
+                left_soc = soc[j]
+                empty, full = left_soc < 0.0, left_soc > 1.0
+                at = _CHARGE * LANES + j
+                code[at] = DEPLETED if empty else (OVERCHARGED if full else OK)
+                value[at] = -left_soc if empty else left_soc
+                limit[at] = 0.0 if empty else 1.0
         # This step's failures: the largest violation, and each design's first failure.
         for p in range(_PLACES):
             if hits[p] == 0:
