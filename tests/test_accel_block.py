@@ -2,21 +2,19 @@
 designs of every topology, alone and mixed, with adhesion on and off and with designs that fail
 every way, over batch sizes around the block size; and its inner loop in vector instructions."""
 
-import re
 import subprocess
 import sys
 import zlib
 from dataclasses import replace
 
-import numba
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from llvmlite import binding as llvm
 
 import evpowertrain as evpt
 from evpowertrain import engine
+from evpowertrain.engine import codegen
 from evpowertrain.engine.accel_block import accel_block
 from evpowertrain.engine.lanes import LANES as BLOCK
 from evpowertrain.engine.records import accel_outputs, pack
@@ -129,6 +127,7 @@ def test_an_unknown_kernel_is_refused(leaf):
 SECOND_RUN = """
 import numpy as np, evpowertrain as evpt
 from evpowertrain import engine
+from evpowertrain.engine import codegen
 from evpowertrain.engine.accel_block import accel_blocks
 from evpowertrain.evaluation import engine_inputs
 leaf = evpt.load_vehicle()
@@ -148,22 +147,19 @@ def test_a_second_process_loads_the_block_kernel_from_the_cache(leaf):
     assert run.stdout.split() == ["1", "0"], run.stdout + run.stderr
 
 
-# Packed double arithmetic (vmulpd, vdivpd, vfmadd231pd, ...) on vector registers.
-PACKED = re.compile(r"\bv?(?:mul|div|add|sub|min|max|fn?m(?:add|sub)\d*)pd\s+%?([xyz])mm")
-
-
 def test_the_inner_loop_runs_in_vector_instructions(leaf):
-    # A fresh, uncached compile of the block function for the host CPU (a function loaded
-    # from numba's cache has no assembly to show). AVX machines must use 256- or 512-bit
-    # registers (ymm, zmm); SSE-only ones at least packed xmm. The divisions of eq. (28) and
-    # the envelope lookup are per lane, so packed divides must be among them.
-    options = {k: v for k, v in accel_block.targetoptions.items() if k != "nopython"}
-    fresh = numba.njit(**options)(accel_block.py_func)
+    # A fresh, uncached compile of the block function for the CPU numba compiles for (a
+    # function loaded from numba's cache has no assembly to show): packed arithmetic on
+    # vector registers as wide as a plain loop over lanes gets there (engine/codegen.py). The
+    # divisions of eq. (28) and the envelope look-up are per lane, so packed divides must be
+    # among them.
+    form = codegen.vector_form(codegen.probe_code()[0])
+    if form is None:
+        pytest.skip("LLVM vectorises no loop of doubles for this CPU (no vector unit it uses)")
     records = pack(random_batch(leaf, list(PRESETS), BLOCK, np.random.default_rng(3)))
-    fresh(0, records.designs, records.maps, records.accel, accel_outputs(BLOCK))
-    asm = "\n".join(fresh.inspect_asm().values())
-    avx = "avx" in llvm.get_host_cpu_features().flatten()
-    wide = {"y", "z"} if avx else {"x", "y", "z"}
-    packed = [m for m in PACKED.finditer(asm) if m.group(1) in wide]
-    assert len(packed) >= 20, f"{len(packed)} packed double instructions"
-    assert any("divpd" in m.group(0) for m in packed), "no packed division"
+    asm = codegen.machine_code(
+        accel_block, 0, records.designs, records.maps, records.accel, accel_outputs(BLOCK)
+    )
+    packed = [m.group(0) for m in codegen.PACKED[form].finditer(asm)]
+    assert len(packed) >= 20, f"{len(packed)} packed double instructions ({form})"
+    assert any("div" in op for op in packed), f"no packed division ({form})"

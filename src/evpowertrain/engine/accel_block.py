@@ -28,7 +28,7 @@ from evpowertrain.engine.lanes import (
     bool_lanes,
     int_lanes,
     lanes,
-    uint_axle_lanes,
+    uint32_axle_lanes,
 )
 
 
@@ -49,8 +49,9 @@ def accel_block(start, designs, maps, accel, out):
     g = designs.gravity
     target, steps = accel.accel_target_mps, accel.accel_steps
     dv = target / steps
-    env = maps.envelope_motoring
-    cells = float(env.shape[1] - 1)  # envelope intervals
+    n_env = maps.envelope_motoring.shape[1]
+    env = maps.envelope_motoring.reshape(maps.envelope_motoring.size)  # (flat: map x speed)
+    cells = float(n_env - 1)  # envelope intervals
     one = np.uint64(1)
 
     # Per-lane constants.
@@ -71,7 +72,7 @@ def accel_block(start, designs, maps, accel, out):
     eta = axle_lanes()
     peak = axle_lanes()
     top = axle_lanes()  # speed limit (rad/s)
-    kind = uint_axle_lanes()  # map row
+    env_at = axle_lanes()  # where the map's envelope starts in `env`
     # Per-lane state.
     done = bool_lanes()  # failed, or a padding lane past the batch
     status = int_lanes()
@@ -80,6 +81,9 @@ def accel_block(start, designs, maps, accel, out):
     previous = lanes()
     # Per-lane values of one speed point.
     push = axle_lanes()  # each axle's machines' force at the wheels (N)
+    speed_at = axle_lanes()  # machine speed (rad/s)
+    env_cell = uint32_axle_lanes()  # its envelope cell's index in `env`
+    env_frac = axle_lanes()  # and its fraction
     fast = bool_axle_lanes()  # over the speed limit
     resistance = lanes()  # road load (N)
     force = lanes()  # net accelerating force (N)
@@ -108,7 +112,7 @@ def accel_block(start, designs, maps, accel, out):
             eta[at] = designs.gear_efficiency[d, a]
             peak[at] = designs.peak_torque_nm[d, a]
             top[at] = designs.max_speed_rad_s[d, a]
-            kind[at] = np.uint64(designs.map_id[d, a])
+            env_at[at] = designs.map_id[d, a] * n_env
             push[at] = 0.0
             fast[at] = False
         done[j] = j >= n
@@ -132,13 +136,19 @@ def accel_block(start, designs, maps, accel, out):
         for a in range(2):
             if not any_axle[a]:
                 continue
-            for j in range(LANES):
+            for j in range(LANES):  # the envelope's cell (its index made in a loop of its
+                # own, as block_kernel.py's look-ups: AVX2 makes it in vector form) ...
                 at = a * LANES + j
                 speed = v / radius[j] * ratio[at]
                 x = (0.0 if speed < 0.0 else speed) / top[at] * cells
                 cell, f = grid_cell(x, cells)
-                row = np.uint64(cell)
-                lo, hi = env[kind[at], row], env[kind[at], row + one]
+                speed_at[at] = speed
+                env_cell[at] = np.uint32(np.int32(env_at[at] + cell))
+                env_frac[at] = f
+            for j in range(LANES):  # ... and the look-up
+                at = a * LANES + j
+                speed, f, row = speed_at[at], env_frac[at], env_cell[at]
+                lo, hi = env[row], env[row + one]
                 limit = 0.0 if speed > top[at] else ((1.0 - f) * lo + f * hi) * peak[at]
                 cap = machines[at] * limit * ratio[at] * eta[at]
                 push[at] = cap / radius[j] if driven[at] else 0.0
