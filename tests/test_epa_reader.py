@@ -319,23 +319,22 @@ def test_a_road_load_no_car_has_is_excluded_with_its_reason(epa, tmp_path, a, b,
     assert needle in cars.excluded["reason"].iloc[0]
 
 
-def test_a_row_with_a_field_more_or_less_than_the_header_is_refused_with_its_line(epa, tmp_path):
+def test_a_row_with_a_field_more_than_the_header_is_refused_with_its_line(epa, tmp_path):
     """Before: pandas took the extra leading field of a row as an index, shifting every column
     of the file by one, so the errors (or the configuration read) were of the wrong values."""
     path = tmp_path / "cars.csv"
     rows(epa, "LEAF", "KWB115", 0).to_csv(path, index=False)
     lines = path.read_text().splitlines()
-    for k, edit in ((1, lines[1] + ",extra"), (2, lines[2].rsplit(",", 1)[0])):
+    fields = len(next(csv.reader([lines[0]])))
+    for k in (1, len(lines) - 1):
         changed = [*lines]
-        changed[k] = edit
+        changed[k] += ",extra"
         path.write_text("\n".join(changed) + "\n")
-        fields = len(next(csv.reader([lines[0]])))
         with pytest.raises(EvptError) as error:
             read_test_car_list(path)
-        expected = fields + 1 if k == 1 else fields - 1
         assert str(error.value) == (
-            f"EPA test car list cars.csv line {k + 1} = '{expected} fields' is not allowed: "
-            f"{fields}, one per header column (a comma too many or too few?)"
+            f"EPA test car list cars.csv line {k + 1} = '{fields + 1} fields' is not allowed: "
+            f"at most {fields}, one per header column (a comma too many?)"
         )
 
 

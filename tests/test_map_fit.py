@@ -419,10 +419,10 @@ BAD = {
     "12 points, each 5 times": r"12 distinct fitted data points is not allowed",
     "no point in field weakening": r"the data do not determine x_q \(no fitted residual changes "
     r"with it\): add data where it acts, or hold it under \[fit\] fixed",
-    "a field too many": r"tables\.system \(system\.csv\) line 2 = '4 fields' is not allowed: 3, "
-    r"one per header column",
-    "a field too few": r"tables\.fe \(fe\.csv\) line 6 = '5 fields' is not allowed: 6, one per "
-    r"header column",
+    "a field too many": r"tables\.system \(system\.csv\) line 2 = '4 fields' is not allowed: at "
+    r"most 3, one per header column",
+    "a field too few": r"tables\.fe \(fe\.csv\): mechanical at line 6 = nan is not allowed: a "
+    r"finite number",
     "data file a link to /dev/zero": r"tables\.system data file = '.*system\.csv' is not "
     r"allowed: a regular file, not a character device",
     "data file a FIFO": r"tables\.fe data file = '.*fe\.csv' is not allowed: a regular file, not "

@@ -139,11 +139,12 @@ def decode_text(data: bytes, path: Path, what: str) -> str:
 
 
 def check_csv_fields(text: str, label: str) -> None:
-    """Refuse CSV `text` (the file `label`) any row of which has more or fewer fields than its
-    header, naming the line: pandas would take a leading extra field as an index and shift
-    every column (the error then names the wrong value), or fill a short row with NaN. Blank
-    lines are skipped, as pandas skips them; a field the csv module cannot read (a NUL, a
-    field beyond its size limit) is refused too."""
+    """Refuse CSV `text` (the file `label`) any row of which has more fields than its header,
+    naming the line: pandas would take a leading extra field as an index and shift every
+    column, so that the error, if any, named the wrong value. (A row with fewer fields has its
+    last values empty, as pandas reads it; a reader that needs one refuses it by line and
+    column.) Blank lines are skipped, as pandas skips them; a field the csv module cannot
+    read (a NUL, a field beyond its size limit) is refused too."""
     reader = csv.reader(io.StringIO(text, newline=""))
     width = None
     try:
@@ -152,11 +153,11 @@ def check_csv_fields(text: str, label: str) -> None:
                 continue
             if width is None:
                 width = len(row)
-            elif len(row) != width:
+            elif len(row) > width:
                 raise invalid(
                     f"{label} line {reader.line_num}",
                     f"{len(row)} fields",
-                    f"{width}, one per header column (a comma too many or too few?)",
+                    f"at most {width}, one per header column (a comma too many?)",
                 )
     except csv.Error as exc:
         raise invalid(f"{label} line {reader.line_num}", "unreadable", f"CSV ({exc})") from None

@@ -267,10 +267,13 @@ def _json(out: Path, name: str) -> object:
 def _csv(path: Path, **read_csv) -> pd.DataFrame:
     """A table of a results folder, its text cells as they were before `files.write_csv`
     neutralised them; a malformed (hand-edited) file is a one-line error: one that is not a
-    regular file or is larger than `errors.MAX_INPUT_BYTES`, and one with a row of more or
-    fewer fields than its header (pandas would take a row's extra leading field as an index
-    and shift its columns), and one cut off (pandas writes a line break at the end), too."""
-    text = read_text(path, "results table")
+    regular file or is larger than `errors.MAX_INPUT_BYTES`, and one with a row of more
+    fields than its header (pandas would take a row's extra leading field as an index and
+    shift its columns), and one cut off (pandas writes a line break at the end), too."""
+    try:
+        text = read_text(path, "results table")
+    except EvptError as exc:
+        raise _unreadable(path.parent, exc) from None
     if text and not text.endswith("\n"):
         raise EvptError(
             f"results folder {path.parent}: {path.name} is cut off (no line break at its end)"

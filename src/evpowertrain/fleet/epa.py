@@ -36,7 +36,7 @@ about the whole configuration). The rules, also in docs/validation.md:
    a car's: A or C negative, or the force negative at some speed up to 250 km/h. A negative B
    is kept when the force stays positive.
 9. A missing, unreadable or non-UTF-8 file, one that is not a regular file or is larger than
-   `errors.MAX_INPUT_BYTES`, a row with more or fewer fields than the header, a file without
+   `errors.MAX_INPUT_BYTES`, a row with more fields than the header, a file without
    one of `REQUIRED_COLUMNS`, or a file with no electric charge-depleting row is a one-line
    `EvptError`.
 
@@ -188,8 +188,7 @@ def read_test_car_list(path: str | Path | None = None) -> TestCarList:
 def _rows(text: str, name: str) -> pd.DataFrame:
     """The electric charge-depleting rows of the file, every cell a stripped string, with the
     normalised make (column "make") and the note it needed (column "make_note"). A row with
-    more or fewer fields than the header is refused with its line (pandas would shift the
-    columns of a row with one more)."""
+    more fields than the header is refused with its line (pandas would shift the columns)."""
     frame = parse_csv(text, f"EPA test car list {name}", dtype=str, keep_default_na=False)
     missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
     if missing:
