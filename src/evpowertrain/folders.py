@@ -169,6 +169,7 @@ class Claim:
         self._absolute = os.path.abspath(root)
         self.written: set[str] = set()  # what this command wrote (or expects to)
         self.stale: set[str] = set()  # an overwritten run's outputs, removed at `finish`
+        self.expected: set[str] = set()  # what the command said it will write (`claim`)
         # The manifest is saved with the first file written: a command refused or failing
         # before it writes anything leaves the folder's manifest as it was.
         self._pending = True
@@ -185,10 +186,14 @@ class Claim:
         self.manifest.files |= self.stale
         self.manifest.folders |= old.folders
 
-    def drop_stale(self) -> None:
-        """Remove the overwritten run's outputs that this one has not written (call it once
-        every output is written, before anything reads the folder back, e.g. its explorer)."""
-        stale, self.stale = self.stale - self.written, set()
+    def drop_stale(self, *, keep_expected: bool = True) -> None:
+        """Remove the overwritten run's outputs that this one has not written and will not
+        write (call it once its outputs are written, before anything reads the folder back,
+        e.g. its explorer page; an expected output still to come keeps the old one until it
+        replaces it, so that a kill leaves it whole); `keep_expected` False at the end."""
+        keep = self.written | (self.expected if keep_expected else set())
+        stale = self.stale - keep
+        self.stale -= stale
         if stale:
             remove_outputs(self.root, stale, self.manifest.folders)
             self.manifest.files -= stale
@@ -200,7 +205,7 @@ class Claim:
     def finish(self) -> None:
         """Mark the run finished (`drop_stale` first); a command that wrote nothing leaves
         the folder's manifest as it was."""
-        self.drop_stale()
+        self.drop_stale(keep_expected=False)
         if self._pending and not self.written:
             return
         self.manifest.state = FINISHED
@@ -315,7 +320,9 @@ def claim(
     root = Path(out)
     with files.folder_lock(root, command or KINDS[kind]):
         new = Manifest(kind, name, command)
-        folder = _claim_locked(root, new, mode, set(joins), list(expect), set(scratch), can_resume)
+        expect = list(expect)
+        folder = _claim_locked(root, new, mode, set(joins), expect, set(scratch), can_resume)
+        folder.expected = set(expect)
         with files.guarded_writes(root, folder.admit):
             yield folder
         if mode != "add" and folder.manifest.kind == kind:
