@@ -453,8 +453,8 @@ BAD = {
     "out is not a JSON file": r"--out = '/.* is not allowed: a \.json file path in an existing "
     r"folder",
     "malformed TOML": r"fit spec file spec\.toml: malformed TOML",
-    "base_dir in the spec": r"fit spec spec\.toml: base_dir = '.* is not allowed: no such key in "
-    r"a fit spec \(relative paths start from the spec file's folder\)",
+    "base_dir in the spec": r"fit spec file spec\.toml: base_dir = '.* is not allowed: no such "
+    r"key in a fit spec file \(relative paths start from the file's own folder\)",
 }
 
 

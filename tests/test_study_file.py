@@ -324,7 +324,7 @@ def test_a_study_file_cannot_move_where_its_paths_start(tmp_path):
         (tmp_path / "moved.toml").write_text(f"base_dir = {base_dir!r}\n" + study)
         with pytest.raises(EvptError) as info:
             load_study(tmp_path / "moved.toml")
-        assert str(info.value).startswith("moved.toml: base_dir = '")
+        assert str(info.value).startswith("study file moved.toml: base_dir = '")
         assert str(info.value).endswith(
             " is not allowed: no such key in a study file (relative paths start from the file's "
             "own folder)"
@@ -334,6 +334,11 @@ def test_a_study_file_cannot_move_where_its_paths_start(tmp_path):
     (tmp_path / "child.toml").write_text('extends = "elsewhere/parent.toml"\nseed = 4\n')
     with pytest.raises(EvptError, match=r"parent\.toml: base_dir = .* is not allowed"):
         load_study(tmp_path / "child.toml")
+    # nor in the vehicle file a study names (it would move where the vehicle's maps resolve)
+    car = (tmp_path / "car.toml").read_text()
+    (tmp_path / "car.toml").write_text(f"base_dir = {str(elsewhere)!r}\n" + car)
+    with pytest.raises(EvptError, match=r"vehicle file car\.toml: base_dir = .* is not allowed"):
+        _ = load_study(tmp_path / "s.toml").base_vehicle
 
 
 def test_the_study_a_run_saved_keeps_where_its_paths_started(tmp_path):

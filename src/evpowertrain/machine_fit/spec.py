@@ -270,13 +270,7 @@ def load_fit_spec(path: str | Path) -> FitSpec:
     path = Path(path)
     if not path.is_file():
         raise invalid("fit spec file", str(path), "an existing TOML file")
-    data = read_toml(path, "fit spec", path.name)
-    if data.get("base_dir") != str(path.parent.resolve()):  # read_toml sets it to the folder
-        raise invalid(
-            f"fit spec {path.name}: base_dir",
-            data.get("base_dir"),
-            "no such key in a fit spec (relative paths start from the spec file's folder)",
-        )
+    data = read_toml(path, "fit spec", path.name)  # refuses a base_dir of the file's own
     return fit_spec_from_dict(data, f"fit spec {path.name}")
 
 

@@ -418,7 +418,9 @@ def load_vehicle(name_or_path: str | Path | None = None) -> Vehicle:
 
 
 def read_toml(path: Path, kind: str, label: str) -> dict[str, Any]:
-    """A TOML file as a dict with `base_dir` (its folder) set; one-line error if malformed."""
+    """A TOML file as a dict with `base_dir` (its folder) set; one-line error if malformed.
+    `base_dir` is the one key the tool sets, never a file: a file's own would move where its
+    relative paths (maps, cycles, data, the study it extends) start."""
     text = read_text(path, kind)
     try:
         data = tomllib.loads(text)
@@ -428,7 +430,13 @@ def read_toml(path: Path, kind: str, label: str) -> dict[str, Any]:
         raise EvptError(f"{kind} file {label}: malformed TOML: nested too deeply") from None
     except ValueError as exc:  # an integer beyond Python's digit limit
         raise EvptError(f"{kind} file {label}: a number is too long to read ({exc})") from None
-    data.setdefault("base_dir", str(path.parent.resolve()))
+    if "base_dir" in data:
+        raise invalid(
+            f"{kind} file {label}: base_dir",
+            data["base_dir"],
+            f"no such key in a {kind} file (relative paths start from the file's own folder)",
+        )
+    data["base_dir"] = str(path.parent.resolve())
     return data
 
 

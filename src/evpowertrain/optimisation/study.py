@@ -426,15 +426,7 @@ def _study_file(path: Path, label: str) -> dict:
     study has that the tool sets, never the file (a file's `base_dir` would move where its
     relative paths start). study.json, which the tool writes and `study_from_dict` reads,
     keeps the study's `base_dir`, so its paths resolve as the run's did."""
-    data = read_toml(path, "study", label)
-    folder = str(path.parent.resolve())
-    if data.get("base_dir") != folder:
-        raise invalid(
-            f"{label}: base_dir",
-            data.get("base_dir"),
-            "no such key in a study file (relative paths start from the file's own folder)",
-        )
-    return data
+    return read_toml(path, "study", label)  # refuses a base_dir of the file's own
 
 
 def _extended(data: dict, label: str, seen: tuple[str, ...]) -> dict:
