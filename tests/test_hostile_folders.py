@@ -374,6 +374,17 @@ def test_a_run_refused_before_it_writes_leaves_no_trace(finished, tmp_path, caps
         pass  # claimed, nothing written
     assert not (out / MANIFEST_FILE).exists()
     assert run(["optimise", str(finished / "tiny.toml"), "--out", str(out)]) == 0
+    # a new folder a refused command made is gone again
+    new = tmp_path / "new" / "deeper"
+    victim = finished / "old" / "report.md"
+    assert (
+        run(["optimise", str(finished / "tiny.toml"), "--out", str(new), "--compare", str(victim)])
+        == 2
+    )
+    assert not new.exists()
+    with pytest.raises(EvptError, match="refused"), claim(new, "study"):
+        raise EvptError("refused")
+    assert not (tmp_path / "new").exists()
 
 
 # ---- forged manifests ----

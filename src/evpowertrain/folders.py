@@ -318,15 +318,31 @@ def claim(
     if kind not in KINDS or mode not in MODES:
         raise ValueError(f"claim: kind {kind!r}, mode {mode!r}")
     root = Path(out)
-    with files.folder_lock(root, command or KINDS[kind]):
-        new = Manifest(kind, name, command)
-        expect = list(expect)
-        folder = _claim_locked(root, new, mode, set(joins), expect, set(scratch), can_resume)
-        folder.expected = set(expect)
-        with files.guarded_writes(root, folder.admit):
-            yield folder
-        if mode != "add" and folder.manifest.kind == kind:
-            folder.finish()
+    # the folders the claim makes (the root and any missing parents): gone again if unused
+    made = [p for p in (root, *root.parents) if not os.path.lexists(p)]
+    folder: Claim | None = None
+    try:
+        with files.folder_lock(root, command or KINDS[kind]):
+            new = Manifest(kind, name, command)
+            expect = list(expect)
+            folder = _claim_locked(root, new, mode, set(joins), expect, set(scratch), can_resume)
+            folder.expected = set(expect)
+            with files.guarded_writes(root, folder.admit):
+                yield folder
+            if mode != "add" and folder.manifest.kind == kind:
+                folder.finish()
+    finally:
+        if made and (folder is None or not folder.written):
+            _remove_unused(made)
+
+
+def _remove_unused(made: list[Path]) -> None:
+    """Remove the folders a claim made (deepest first) if nothing was written in them: the
+    lock file, then each folder that is empty: a refused or failed command leaves no trace."""
+    with contextlib.suppress(OSError):
+        os.unlink(made[0] / files.LOCK_FILE)
+        for folder in made:
+            os.rmdir(folder)
 
 
 def _claim_locked(
