@@ -12,10 +12,10 @@ EVPT="${EVPT:-evpt}"
 
 "$EVPT" map fit scripts/reference-maps/leaf_em57.toml \
     --out src/evpowertrain/data/maps/leaf_em57.json \
-    --report docs/figures/leaf_em57_fit
+    --report docs/figures/leaf_em57_fit --overwrite
 "$EVPT" map fit scripts/reference-maps/leaf_em57_nameplate.toml \
     --out src/evpowertrain/data/maps/leaf_em57_nameplate.json \
-    --report docs/figures/leaf_em57_nameplate_fit
+    --report docs/figures/leaf_em57_nameplate_fit --overwrite
 "$EVPT" map fit scripts/reference-maps/leaf_em57_voltage_limited.toml \
     --out src/evpowertrain/data/maps/leaf_em57_voltage_limited.json \
-    --report docs/figures/leaf_em57_voltage_limited_fit
+    --report docs/figures/leaf_em57_voltage_limited_fit --overwrite
