@@ -53,9 +53,10 @@ def _base(runs, tmp_path) -> Path:
 
 
 def _edit(path: Path, change) -> None:
+    """Rewrite the table in `path` by `change` (in place, or returning the new table)."""
     table = pd.read_csv(path, dtype=str, keep_default_na=False)
-    change(table)
-    table.to_csv(path, index=False)
+    changed = change(table)
+    (table if changed is None else changed).to_csv(path, index=False)
 
 
 def _first_row_of(topology):
@@ -117,16 +118,12 @@ DAMAGE = {
         "fronts.csv battery_kwh at line 2 = nan is not allowed: 15 to 35 kWh",
     ),
     "a run with no designs that no_feasible.json does not account for": (
-        lambda b: _edit(
-            b / "fronts.csv", lambda t: t.drop(t.index[t["topology"] == "IWM-SA"], inplace=True)
-        ),
+        lambda b: _edit(b / "fronts.csv", lambda t: t.drop(t.index[t["topology"] == "IWM-SA"])),
         "fronts.csv has no design of case unladen, topology IWM-SA, and no_feasible.json does "
         "not say that run found none",
     ),
     "a run with no generation": (
-        lambda b: _edit(
-            b / "hypervolume.csv", lambda t: t.drop(t.index[t["topology"] == "SM-SA"], inplace=True)
-        ),
+        lambda b: _edit(b / "hypervolume.csv", lambda t: t.drop(t.index[t["topology"] == "SM-SA"])),
         "hypervolume.csv has no generation of case unladen, topology SM-SA",
     ),
     "a generation of a topology study.json does not have": (

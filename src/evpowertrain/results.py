@@ -304,9 +304,9 @@ def _designs(path: Path) -> pd.DataFrame:
     table = _csv(path, dtype=text)
     for column in _TEXT_COLUMNS:
         if column in table:
-            table[column] = table[column].fillna("")
+            table[column] = table[column].astype(object).fillna("")  # all-empty: float NaN
     if "feasible" in table:
-        flags = table["feasible"].fillna("").str.strip()
+        flags = table["feasible"].astype(object).fillna("").astype(str).str.strip()
         bad = ~flags.isin(list(_BOOLEANS))
         if bad.any():
             row = int(bad.to_numpy().argmax())

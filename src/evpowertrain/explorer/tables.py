@@ -93,9 +93,9 @@ def read_table(
     for column in columns:
         values = table[column]
         if column in text:
-            table[column] = values.fillna("").astype(str)
+            table[column] = values.astype(object).fillna("").astype(str)
         elif column in flags:
-            spelt = values.fillna("").astype(str).str.strip()
+            spelt = values.astype(object).fillna("").astype(str).str.strip()
             bad = ~spelt.isin(list(BOOLEANS))
             if bad.any():
                 at = int(bad.to_numpy().argmax())
