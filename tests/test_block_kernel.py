@@ -197,7 +197,7 @@ def test_block_kernel_loops_run_in_vector_instructions(leaf):
     )  # fmt: skip
     packed = codegen.PACKED[form]
     # Each of the block kernel's dozen inner loops is vectorised into tens of packed
-    # operations (about 300 with SSE2's two doubles a register, 800-1,100 with AVX2 or
+    # operations (300-450 with SSE2's two doubles a register, 800-1,150 with AVX2 or
     # AVX-512); the reference, one design at a time, has next to none.
     assert len(packed.findall(block)) >= 250, (form, len(packed.findall(block)))
     assert len(packed.findall(block)) >= 10 * max(len(packed.findall(reference)), 1), form
