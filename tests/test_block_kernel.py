@@ -210,6 +210,30 @@ def test_block_kernel_loops_run_in_vector_instructions(leaf):
         assert len(codegen.GATHER.findall(block)) >= 10, "the look-ups are not gathers"
 
 
+@pytest.mark.parametrize(
+    ("line", "form"),
+    [
+        ("\tvfmadd231pd\t%zmm1, %zmm2, %zmm3", "zmm"),
+        ("\tvmulpd\t8(%rax), %ymm1, %ymm2", "ymm"),
+        ("\tsqrtpd\t%xmm1, %xmm0", "xmm"),
+        ("\tfmla\tz0.d, p0/m, z1.d, z2.d", "sve"),
+        ("\tfadd\tv0.2d, v1.2d, v2.2d", "neon"),
+        ("\tvmulsd\t%xmm1, %xmm2, %xmm3\n\tfmul\td0, d1, d2", None),
+    ],
+)
+def test_the_vector_registers_are_told_from_the_machine_code(line, form):
+    # (The ARM forms cannot be compiled here: their patterns are held to LLVM's syntax.)
+    assert codegen.vector_form(line) == form
+
+
+def test_gathers_and_library_roots_are_told_from_the_machine_code():
+    assert codegen.GATHER.search("\tvgatherqpd\t(%rax,%zmm1,8), %zmm0 {%k1}")
+    assert codegen.GATHER.search("\tld1d\t{ z0.d }, p0/z, [x0, z1.d, lsl #3]")
+    assert not codegen.GATHER.search("\tld1d\t{ z0.d }, p0/z, [x0, x1, lsl #3]")
+    assert codegen.SQRT_CALL.search("\tmovabsq\t$sqrt, %rax")
+    assert not codegen.SQRT_CALL.search("\tvsqrtpd\t%ymm0, %ymm0")
+
+
 SIMULATE_TWICE = """
 import sys
 from evpowertrain import cli

@@ -22,9 +22,12 @@ have no chain from one design to the next and LLVM vectorises them. To let it:
 - a choice between two lane arrays by a lane's sign (eq. (5)'s gear factors) is made on the
   product with one of them, not by indexing: LLVM turns `a[j] if c else b[j]` into a load
   from one of two addresses, which it cannot vectorise without a gather;
+- a loop over both axles' lanes runs over the designs, the two axles inside it or around it:
+  one over `at` with `j = at % LANES` stays scalar;
 - a failure is noted in lane arrays, one per place it can happen, and recorded (`_fail`, in
   the reference's order) by plain code after the step, which runs only if some design of the
-  block failed there;
+  block failed there; the state of charge's place is filled only then, in a loop of its own
+  (in the battery's loop LLVM made its nested choices into masked stores, slow on AMD's Zen);
 - work no design of the block needs is skipped for the whole block: the rear axle of a block
   with no rear machine, the torque split of a block with one driven axle or in braking, the
   overspeed and adhesion checks where no design needs them.

@@ -56,8 +56,6 @@ lanes = stack_array(types.float64, LANES, "lanes")
 int_lanes = stack_array(types.int64, LANES, "int_lanes")
 #: A bool lane array on the caller's stack (uninitialised).
 bool_lanes = stack_array(types.boolean, LANES, "bool_lanes")
-#: A uint64 lane array on the caller's stack (uninitialised), for table indices.
-uint_lanes = stack_array(types.uint64, LANES, "uint_lanes")
 #: A uint32 lane array on the caller's stack (uninitialised), for table indices made in a loop
 #: of their own (block_kernel.py says why).
 uint32_lanes = stack_array(types.uint32, LANES, "uint32_lanes")
@@ -67,7 +65,5 @@ axle_lanes = stack_array(types.float64, 2 * LANES, "axle_lanes")
 int_axle_lanes = stack_array(types.int64, 2 * LANES, "int_axle_lanes")
 #: A bool array of a lane per axle.
 bool_axle_lanes = stack_array(types.boolean, 2 * LANES, "bool_axle_lanes")
-#: A uint64 array of a lane per axle, for table indices.
-uint_axle_lanes = stack_array(types.uint64, 2 * LANES, "uint_axle_lanes")
 #: A uint32 array of a lane per axle, for table indices made in a loop of their own.
 uint32_axle_lanes = stack_array(types.uint32, 2 * LANES, "uint32_axle_lanes")
