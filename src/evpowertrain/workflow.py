@@ -10,6 +10,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, TypeVar
 
 import pandas as pd
 
@@ -38,6 +39,16 @@ from evpowertrain.reporting.comparison import BaseRun, comparable
 from evpowertrain.reporting.report import write_report
 from evpowertrain.results import read_run
 from evpowertrain.studies import report_extension
+
+if TYPE_CHECKING:
+    from evpowertrain.fleet.epa import TestCarList
+    from evpowertrain.fleet.parameters import FleetParameters
+    from evpowertrain.fleet.test_car import BuildRules
+    from evpowertrain.model.vehicle import Vehicle
+    from evpowertrain.studies.fixed_power import FixedPowerResult
+    from evpowertrain.studies.validation import ValidationResult
+
+R = TypeVar("R")
 
 
 @dataclass
@@ -333,54 +344,70 @@ FIXED_POWER_FILES = (
 
 def run_validation(
     out: str | Path,
-    cars,
-    fixed=None,
-    rules=None,
+    cars: TestCarList,
+    fixed: tuple[FleetParameters, str | None, str] | None = None,
+    rules: BuildRules | None = None,
     *,
     overwrite: bool = False,
     progress: Callable[[str], None] | None = None,
-):
+) -> tuple[ValidationResult, Path]:
     """`studies.validation.run` into the claimed folder `out` (kind "validation": a folder
     holding a validation, another command's results or a user's files is refused unless
     `overwrite`), then its explorer page. Returns (the validation's result, the page's path)."""
     from evpowertrain.studies import validation
 
     step = progress or (lambda message: None)
-    out = output_folder(out, field="--out")
-    mode = "overwrite" if overwrite else "fresh"
-    expect = [*VALIDATION_FILES, EXPLORER_FILE]
-    with claim(
-        out, "validation", mode=mode, command="evpt study validation", expect=expect
-    ) as folder:
-        kwargs = {} if rules is None else {"rules": rules}
-        result = validation.run(out, cars, fixed, progress=step, **kwargs)
-        folder.drop_stale()
-        step("writing the explorer page")
-        return result, write_explorer(out)
+    extra = {} if rules is None else {"rules": rules}
+    return _study_with_page(
+        "validation",
+        VALIDATION_FILES,
+        out,
+        overwrite,
+        step,
+        lambda folder: validation.run(folder, cars, fixed, progress=step, **extra),
+    )
 
 
 def run_fixed_power(
-    vehicle,
+    vehicle: Vehicle,
     out: str | Path,
     *,
     overwrite: bool = False,
     progress: Callable[[str], None] | None = None,
-):
+) -> tuple[FixedPowerResult, Path]:
     """`studies.fixed_power.run` into the claimed folder `out` (kind "fixed-power", refused as
     `run_validation`'s is), then its explorer page. Returns (its result, the page's path)."""
     from evpowertrain.studies import fixed_power
 
     step = progress or (lambda message: None)
-    out = output_folder(out, field="--out")
+    return _study_with_page(
+        "fixed-power",
+        FIXED_POWER_FILES,
+        out,
+        overwrite,
+        step,
+        lambda folder: fixed_power.run(vehicle, folder, step),
+    )
+
+
+def _study_with_page(
+    kind: str,
+    names: tuple[str, ...],
+    out: str | Path,
+    overwrite: bool,
+    step: Callable[[str], None],
+    work: Callable[[Path], R],
+) -> tuple[R, Path]:
+    """`work(folder)` (a packaged study writing `names`) in the claimed folder `out` of kind
+    `kind` (`evpt study KIND`), then the folder's explorer page."""
+    folder = output_folder(out, field="--out")
     mode = "overwrite" if overwrite else "fresh"
-    expect = [*FIXED_POWER_FILES, EXPLORER_FILE]
-    with claim(
-        out, "fixed-power", mode=mode, command="evpt study fixed-power", expect=expect
-    ) as folder:
-        result = fixed_power.run(vehicle, out, step)
-        folder.drop_stale()
+    expect = [*names, EXPLORER_FILE]
+    with claim(folder, kind, mode=mode, command=f"evpt study {kind}", expect=expect) as claimed:
+        result = work(folder)
+        claimed.drop_stale()
         step("writing the explorer page")
-        return result, write_explorer(out)
+        return result, write_explorer(folder)
 
 
 def explore(out: str | Path, designs_per_front: int = DEFAULT_DESIGNS_PER_FRONT) -> Path:
