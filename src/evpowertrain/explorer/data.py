@@ -16,15 +16,12 @@ import numpy as np
 import pandas as pd
 
 from evpowertrain.errors import EvptError, invalid, kind_of, read_json
-from evpowertrain.explorer.tables import ends_with_line_break, numbers, value
+from evpowertrain.explorer.tables import numbers, value
 from evpowertrain.folders import read_manifest
 from evpowertrain.optimisation.objectives import METRICS
 from evpowertrain.optimisation.study import Study, study_from_dict
 from evpowertrain.outputs import (
     GUIDELINES_FILE,
-    HISTORY_FILE,
-    NO_FEASIBLE_FILE,
-    PARETO_FILE,
     SWEEP_PARETO_FILE,
     SWEEP_STUDY_FILE,
 )
@@ -87,9 +84,8 @@ def read_study_results(out: Path) -> StudyResults:
     """The results folder `out` of `evpt optimise` / `evpt study paper`, whole: an `EvptError`
     naming what is missing or unreadable otherwise."""
     results = read_results(out)
-    fronts = _fronts(results.pareto, results.study, results.study.topologies)
-    check_whole(results, fronts)
-    return StudyResults(results, fronts)
+    check_whole(results)
+    return StudyResults(results, _fronts(results.pareto, results.study, results.study.topologies))
 
 
 def _fronts(rows: pd.DataFrame, study: Study, topologies: list[str]) -> list[Front]:
@@ -107,33 +103,11 @@ def _fronts(rows: pd.DataFrame, study: Study, topologies: list[str]) -> list[Fro
 GUIDELINE_COLUMNS = ("case", "objectives", "kind", "measure", "best", "values")
 
 
-def check_whole(results: SavedResults, fronts: list[Front]) -> None:
-    """An `EvptError` unless the saved results are whole: every table ends with its last line
-    (a file cut off mid-write does not), fronts.csv has every column the page reads (each
-    metric and each topology's design variables), a row for every case and topology that
-    no_feasible.json does not say found nothing, and hypervolume.csv one for every run."""
-    out, study = results.out, results.study
-    tables = [PARETO_FILE, HISTORY_FILE, GUIDELINES_FILE, *(f"{o.name}.csv" for o in study.optima)]
-    for name in tables:
-        if not ends_with_line_break(out / name):
-            raise EvptError(f"results folder {out}: {name} is cut off (no line break at its end)")
-    need = {m["column"] for m in metric_info(study).values()} | {"feasible"}
-    for topo in study.topologies:
-        need |= set(study.space(topo).names)
-    _require(out, PARETO_FILE, results.pareto, need)
-    _require(out, GUIDELINES_FILE, results.guidelines, set(GUIDELINE_COLUMNS))
-    runs = set(zip(results.history["case"], results.history["topology"], strict=True))
-    for front in fronts:
-        run = f"case {front.case}, topology {front.topology}"
-        if front.rows.empty and f"{front.case} {front.topology}" not in results.no_feasible:
-            raise EvptError(
-                f"results folder {out}: {PARETO_FILE} has no design of {run}, and "
-                f"{NO_FEASIBLE_FILE} does not say that run found none: half-written?"
-            )
-        if (front.case, front.topology) not in runs:
-            raise EvptError(
-                f"results folder {out}: {HISTORY_FILE} has no generation of {run}: half-written?"
-            )
+def check_whole(results: SavedResults) -> None:
+    """An `EvptError` unless the saved results hold what the page reads beyond what
+    `results.read_results` checks (every table whole, every case and topology's designs and
+    generations, the metrics' and design variables' columns): guidelines.csv's columns."""
+    _require(results.out, GUIDELINES_FILE, results.guidelines, set(GUIDELINE_COLUMNS))
 
 
 def _require(out: Path, name: str, table: pd.DataFrame, columns: set[str]) -> None:
@@ -158,9 +132,7 @@ def read_sweep_results(out: Path) -> StudyResults:
     if not isinstance(raw, dict):
         raise invalid(f"{out}/{SWEEP_STUDY_FILE}", kind_of(raw), "a JSON object (the study)")
     study = study_from_dict(raw, SWEEP_STUDY_FILE)
-    if not ends_with_line_break(out / SWEEP_PARETO_FILE):
-        raise EvptError(f"results folder {out}: {SWEEP_PARETO_FILE} is cut off (no line break)")
-    rows = read_designs(out / SWEEP_PARETO_FILE)
+    rows = read_designs(out / SWEEP_PARETO_FILE)  # refuses a file cut off, too
     need = {m["column"] for m in metric_info(study).values()} | {"case", "topology", "feasible"}
     _require(out, SWEEP_PARETO_FILE, rows, need)
     swept = [t for t in study.topologies if t in set(rows.get("topology", []))]
