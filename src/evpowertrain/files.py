@@ -22,7 +22,7 @@ import re
 import secrets
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import IO, TYPE_CHECKING
 
 from evpowertrain.errors import EvptError, invalid
 
@@ -202,9 +202,10 @@ def write_csv(path: str | Path, table: pd.DataFrame, **to_csv) -> Path:
     return write_text(path, _cells(table, neutralise_cell).to_csv(**to_csv))
 
 
-def read_csv(path: str | Path, **read_csv) -> pd.DataFrame:
-    """A CSV that `write_csv` wrote (pandas' `read_csv` options), its text cells and column
-    names as they were before it neutralised them (`restore_cell`). The errors are pandas'."""
+def read_csv(path: str | Path | IO[str], **read_csv) -> pd.DataFrame:
+    """A CSV that `write_csv` wrote (a path, or its text as a file object; pandas' `read_csv`
+    options), its text cells and column names as they were before it neutralised them
+    (`restore_cell`). The errors are pandas'."""
     import pandas as pd
 
     return _cells(pd.read_csv(path, **read_csv), restore_cell)

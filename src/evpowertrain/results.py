@@ -9,6 +9,7 @@ design guidelines and the reference sweeps, as tidy tables.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Set
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -280,7 +281,7 @@ def _csv(path: Path, **read_csv) -> pd.DataFrame:
         )
     try:
         check_csv_fields(text, f"{path}")
-        return files.read_csv(path, **read_csv)
+        return files.read_csv(io.StringIO(text), **read_csv)  # the text read once, above
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise _unreadable(path.parent, exc) from None
     except (ValueError, OverflowError) as exc:  # a word where a type was asked for
