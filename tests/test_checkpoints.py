@@ -399,7 +399,7 @@ def test_the_fingerprint_follows_the_libraries_and_the_cycles_roles(study, monke
 
 
 def test_a_run_resumed_in_two_processes_resumes_from_the_checkpoints_checked(tmp_path):
-    """With the cases in two processes, each worker resumes from the checkpoints the parent
+    """With the cases on a local cluster of two workers, each worker resumes from the checkpoints the parent
     read and checked (sent to it), not from the files read again: the fronts are the
     uninterrupted run's."""
     text = TINY + '[[cases]]\nname = "unladen"\n[[cases]]\nname = "laden"\npayload_kg = 300.0\n'
@@ -415,6 +415,11 @@ def test_a_run_resumed_in_two_processes_resumes_from_the_checkpoints_checked(tmp
 
     with pytest.raises(Killed):
         run_optimisations(study, tmp_path / "cut", on_generation=stop)
-    fronts, history, _ = run_optimisations(study, tmp_path / "cut", resume=True, processes=2)
+    from evpowertrain.parallel import Place, open_executor
+
+    with open_executor(Place(workers=2)) as executor:
+        fronts, history, _ = run_optimisations(
+            study, tmp_path / "cut", resume=True, executor=executor
+        )
     pd.testing.assert_frame_equal(fronts, whole_fronts)
     pd.testing.assert_frame_equal(history, whole_history)

@@ -129,50 +129,53 @@ def test_concatenating_no_batch_is_refused():
         DesignBatch.concatenate([])
 
 
-def test_cases_in_two_processes_give_the_fronts_and_progress_of_one(four, tmp_path):
+def test_cases_on_a_local_cluster_give_the_fronts_and_progress_of_one_process(four, tmp_path):
+    from evpowertrain.parallel import Place, open_executor
+
     seen = {1: [], 2: []}
     results = {}
-    for processes in (1, 2):
-        results[processes] = run_optimisations(
-            four,
-            tmp_path / f"p{processes}",
-            on_generation=lambda case, topo, p, n=processes: seen[n].append(
-                (case, topo, p.generation, p.hypervolume)
-            ),
-            processes=processes,
-        )
+    for workers in (1, 2):
+        with open_executor(Place(workers=workers)) as executor:
+            assert executor.distributed == (workers == 2)
+            results[workers] = run_optimisations(
+                four,
+                tmp_path / f"p{workers}",
+                on_generation=lambda case, topo, p, n=workers: seen[n].append(
+                    (case, topo, p.generation, p.hypervolume)
+                ),
+                executor=executor,
+            )
     (fronts1, history1, none1), (fronts2, history2, none2) = results[1], results[2]
     pd.testing.assert_frame_equal(fronts1, fronts2, check_exact=True)
     pd.testing.assert_frame_equal(history1, history2, check_exact=True)
     assert none1 == none2
     # every run's every generation is reported, in each run's own order
     assert sorted(seen[1]) == sorted(seen[2]) and len(seen[2]) == 2 * 4 * 4
-    for p in (tmp_path / "p1", tmp_path / "p2"):
-        assert sorted(f.name for f in (p / "checkpoints").iterdir()) == sorted(
-            f.name for f in (tmp_path / "p1" / "checkpoints").iterdir()
-        )
+    # the workers' checkpoints, written here from what they sent, are the same bytes
+    names = sorted(f.name for f in (tmp_path / "p1" / "checkpoints").iterdir())
+    assert names and sorted(f.name for f in (tmp_path / "p2" / "checkpoints").iterdir()) == names
+    for name in names:
+        one, two = (tmp_path / p / "checkpoints" / name for p in ("p1", "p2"))
+        assert one.read_bytes() == two.read_bytes()
+
+
+def test_a_study_splits_its_cases_topologies_to_keep_a_cluster_busy(four):
+    from evpowertrain.optimisation.run import task_groups
+
+    topos = list(four.topologies)
+    assert task_groups(four, 1) == [(c.name, topos) for c in four.cases]
+    assert task_groups(four, 2) == [(c.name, topos) for c in four.cases]
+    assert task_groups(four, 4) == [
+        (c.name, part) for c in four.cases for part in (topos[:2], topos[2:])
+    ]
+    assert task_groups(four, 64) == [(c.name, [t]) for c in four.cases for t in topos]
 
 
 def test_a_raise_in_the_callers_progress_callback_is_raised_to_the_caller(four, tmp_path):
     def stop(case, topo, progress):  # called here, from the workers' reports
         raise RuntimeError(f"stopped at {case} {topo}")
 
-    with pytest.raises(RuntimeError, match="stopped at"):
-        run_optimisations(four, tmp_path / "out", on_generation=stop, processes=2)
+    from evpowertrain.parallel import Place, open_executor
 
-
-def _fails(text):
-    """A job that fails in its worker process (module level: a spawned worker imports it)."""
-    raise ValueError(text)
-
-
-def _twice(x):
-    return 2 * x
-
-
-def test_a_failure_in_a_worker_process_reaches_the_caller():
-    from evpowertrain.optimisation.processes import in_processes
-
-    assert in_processes(_twice, [(1,), (2,), (3,)], 2, None) == [2, 4, 6]  # the jobs' order
-    with pytest.raises(ValueError, match="in the worker"):
-        in_processes(_fails, [("in the worker",)], 2, None)
+    with open_executor(Place(workers=2)) as executor, pytest.raises(RuntimeError, match="stopped"):
+        run_optimisations(four, tmp_path / "out", on_generation=stop, executor=executor)

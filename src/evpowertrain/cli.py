@@ -325,6 +325,34 @@ OverwriteOption = Annotated[
     typer.Option("--overwrite", help=REPLACE_HELP),
 ]
 
+#: The --scheduler and --workers options of every command that runs parallel work.
+SchedulerOption = Annotated[
+    str | None,
+    typer.Option(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the work on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786; "
+        "default: the EVPT_SCHEDULER environment variable, if set); docs/cluster.md",
+    ),
+]
+WorkersOption = Annotated[
+    int | None,
+    typer.Option(
+        "--workers",
+        min=1,
+        help="run on a local Dask cluster of this many worker processes (1: in this process, "
+        "no cluster); default: as many as the machine has cores, where the job has that many "
+        "tasks",
+    ),
+]
+
+
+def _place(scheduler: str | None, workers: int | None):
+    from evpowertrain.parallel import place
+
+    return place(scheduler, workers)
+
+
 #: The --compare option of the commands that write a report.
 CompareOption = Annotated[
     Path | None,
@@ -345,6 +373,7 @@ def _run_study(
     compare: Path | None = None,
     overwrite: bool = False,
     command: str = "",
+    where=None,
 ) -> None:
     from evpowertrain.workflow import run_study
 
@@ -382,7 +411,7 @@ def _run_study(
             on_stage=on_stage,
             on_notice=lambda message: console.print(_literal(message)),
             compare=compare,
-            processes=_engine_threads(),
+            where=where,
             command=command,
         )
     for key, message in result.infeasible.items():
@@ -404,13 +433,16 @@ def optimise(
     generations: Annotated[int | None, typer.Option(help="NSGA-II generations")] = None,
     seed: Annotated[int | None, typer.Option(help="random seed")] = None,
     compare: CompareOption = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
     """Optimise every topology and case of a study: Pareto fronts, optima, figures, report;
     with --compare BASE_DIR, the report also shows what moved against that earlier run."""
     from evpowertrain.optimisation.study import load_study
 
+    where = _place(scheduler, workers)
     study = load_study(study_file).with_algorithm(population, generations, seed)
-    _run_study(study, out, resume, compare, overwrite, f"evpt optimise {study_file}")
+    _run_study(study, out, resume, compare, overwrite, f"evpt optimise {study_file}", where)
 
 
 @study_app.command("paper")
@@ -421,12 +453,15 @@ def paper_command(
     resume: ResumeOption = False,
     overwrite: OverwriteOption = False,
     compare: CompareOption = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
     """The paper's optimisation study: four topologies, unladen and with 395 kg payload,
     Tables 6-7, Figures 13-17 and the check of its conclusions (packaged paper.toml)."""
     from evpowertrain.optimisation.study import load_study
 
-    _run_study(load_study("paper"), out, resume, compare, overwrite, "evpt study paper")
+    where = _place(scheduler, workers)
+    _run_study(load_study("paper"), out, resume, compare, overwrite, "evpt study paper", where)
 
 
 @app.command("sweep")
@@ -705,11 +740,3 @@ def _fail(message: str) -> int:
         soft_wrap=True,
     )
     return 2
-
-
-def _engine_threads() -> int:
-    """The engine's threads (numba's, NUMBA_NUM_THREADS): as many processes run a study's
-    payload cases (workflow.run_study)."""
-    import numba
-
-    return int(numba.get_num_threads())

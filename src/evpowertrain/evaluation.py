@@ -499,3 +499,18 @@ def finite_or_none(value):
     if isinstance(value, np.bool_):
         return bool(value)
     return value
+
+
+def warm_engine() -> None:
+    """Compile the engine's kernels, or load them from numba's cache, by running a short cycle
+    of one single-axle and one two-axle design on each kernel (a Dask worker does this once,
+    as it starts, so that its first task is not slower than the rest)."""
+    from evpowertrain.model.design import default_design
+    from evpowertrain.model.vehicle import load_vehicle
+
+    vehicle = load_vehicle()
+    designs = [default_design(vehicle, "SM-SA"), default_design(vehicle, "DM-DA")]
+    base = load_cycle("nedc")
+    short = Cycle("warm-up", base.time_s[:40], base.speed_mps[:40], base.grade[:40])
+    for kernel in ("block", "reference"):
+        evaluate(vehicle, designs, short, short, reasons=False, kernel=kernel)

@@ -17,6 +17,7 @@ import pandas as pd
 from evpowertrain import files as atomic
 from evpowertrain import results
 from evpowertrain.errors import EvptError, invalid
+from evpowertrain.evaluation import warm_engine
 from evpowertrain.explorer import DEFAULT_DESIGNS_PER_FRONT, write_explorer
 from evpowertrain.files import output_folder
 from evpowertrain.folders import Claim, claim
@@ -35,6 +36,7 @@ from evpowertrain.optimisation.run import (
 from evpowertrain.optimisation.study import Case, Study
 from evpowertrain.optimisation.sweep import SweepResult, compare, grid_axes, grid_size
 from evpowertrain.outputs import CHECKPOINT_FOLDER, EXPLORER_FILE, REPORT_FILE, SWEEP_STUDY_FILE
+from evpowertrain.parallel import Executor, Place, open_executor
 from evpowertrain.reporting.comparison import BaseRun, comparable
 from evpowertrain.reporting.report import write_report
 from evpowertrain.results import read_run
@@ -75,14 +77,14 @@ def run_study(
     on_stage: Callable[[str], None] | None = None,
     on_notice: Callable[[str], None] | None = None,
     compare: str | Path | None = None,
-    processes: int = 1,
+    where: Place | None = None,
     command: str = "",
 ) -> StudyResult:
     """Run `study` and write its results under `out` (default: the study's output folder);
     with `compare`, the results folder of another run, the report sets this run beside it.
-    With `processes` > 1 the payload cases run in that many spawned processes (the same
-    results; a script that calls this must then guard its top level with
-    `if __name__ == "__main__":`, as spawned processes import it again).
+    `where` the runs go (`parallel.place`; default: in this process): the same results
+    anywhere. A local cluster spawns processes, so a script that runs one must guard its top
+    level with `if __name__ == "__main__":`, as spawned processes import it again.
 
     The folder is claimed for the run (`folders.claim`: locked, and every file recorded in its
     manifest before it is written). Without `resume` or `overwrite`, a folder holding a
@@ -126,10 +128,12 @@ def run_study(
         atomic.remove_temporaries(out / CHECKPOINT_FOLDER)
         if resume and not folder.resumed and on_notice:
             on_notice(f"{out} holds no run to resume: starting a fresh run")
-        folder.expect(expect[: len(checkpoints)])  # written by worker processes, unguarded
-        return _run_locked(
-            study, folder, start, resume, on_generation, on_stage, extension, base, processes
-        )
+        folder.expect(expect[: len(checkpoints)])
+        runs = len(study.cases) * len(study.topologies)
+        with open_executor(where or Place(workers=1), runs, setup=warm_engine) as executor:
+            return _run_locked(
+                study, folder, start, resume, on_generation, on_stage, extension, base, executor
+            )
 
 
 def _study_outputs(study: Study) -> list[str]:
@@ -158,13 +162,13 @@ def _run_locked(
     on_stage: Callable[[str], None] | None,
     extension,
     base: BaseRun | None,
-    processes: int,
+    executor: Executor,
 ) -> StudyResult:
     """The work of `run_study` in its claimed `folder`: every computation first, then the
     outputs."""
     out = folder.root
     fronts, history, infeasible = run_optimisations(
-        study, out, resume=resume, on_generation=on_generation, processes=processes
+        study, out, resume=resume, on_generation=on_generation, executor=executor
     )
     check = sweep_fronts = None
     if study.sweep.topologies:
@@ -176,6 +180,7 @@ def _run_locked(
             on_batch=(lambda label, d, t: on_stage(f"{label}: {d:,}/{t:,} designs"))
             if on_stage
             else None,
+            executor=executor,
         )
     if on_stage:
         on_stage("report and figures")

@@ -117,8 +117,11 @@ class Checkpoint:
 
 def write(path: Path, checkpoint: Checkpoint) -> None:
     """Write `checkpoint` to `path` atomically (a kill leaves the previous file whole)."""
-    if not NAME.fullmatch(path.name):
-        raise EvptError(f"checkpoint {path}: not a checkpoint name (letters, digits, _ -, .ckpt)")
+    write_encoded(path, encode(checkpoint))
+
+
+def encode(checkpoint: Checkpoint) -> bytes:
+    """The bytes of the checkpoint file of `checkpoint` (the same run, the same bytes)."""
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_STORED) as archive:  # as np.savez writes
         for name, array in _arrays(checkpoint).items():
@@ -133,8 +136,15 @@ def write(path: Path, checkpoint: Checkpoint) -> None:
         "payload_bytes": len(payload),
         "payload_sha256": hashlib.sha256(payload).hexdigest(),
     }
+    return _canonical(header) + b"\n" + payload
+
+
+def write_encoded(path: Path, data: bytes) -> None:
+    """Write a checkpoint's bytes (`encode`; e.g. sent from a worker) to `path` atomically."""
+    if not NAME.fullmatch(path.name):
+        raise EvptError(f"checkpoint {path}: not a checkpoint name (letters, digits, _ -, .ckpt)")
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_bytes(path, _canonical(header) + b"\n" + payload)
+    write_bytes(path, data)
 
 
 def refused(path: Path, what: str) -> EvptError:

@@ -136,6 +136,7 @@ class Run:
         nadir: np.ndarray | None = None,
         on_generation: Callable[[Progress], None] | None = None,
         restored: saved.Checkpoint | None = None,
+        write_checkpoint: Callable[[Path, saved.Checkpoint], None] = saved.write,
     ):
         if type(checkpoint_every) is not int or checkpoint_every < 1:
             raise ValueError(f"checkpoint_every = {checkpoint_every!r}: a whole number >= 1")
@@ -143,6 +144,7 @@ class Run:
         self.generations = generations
         self.checkpoint, self.checkpoint_every = checkpoint, checkpoint_every
         self.on_generation = on_generation
+        self.write_checkpoint = write_checkpoint  # (a worker's sends it to the client)
         integer = problem.space.integer
         self.algorithm = NSGA2(
             pop_size=population,
@@ -200,7 +202,7 @@ class Run:
         state.history.append(progress)
         algorithm.off = None  # absorbed; a resumed run makes its own next offspring
         if self.checkpoint and (g % self.checkpoint_every == 0 or self.done):
-            saved.write(self.checkpoint, _checkpoint(state, algorithm))
+            self.write_checkpoint(self.checkpoint, _checkpoint(state, algorithm))
         if self.on_generation:
             self.on_generation(progress)
         return progress

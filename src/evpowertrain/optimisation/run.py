@@ -30,9 +30,18 @@ from evpowertrain.optimisation.lockstep import run_together
 from evpowertrain.optimisation.nsga2 import Progress, Result, Run, check_checkpoint
 from evpowertrain.optimisation.objectives import METRICS, metric
 from evpowertrain.optimisation.problem import Bound, SizingProblem
-from evpowertrain.optimisation.processes import check_parent, in_processes, report
 from evpowertrain.optimisation.study import Case, Study
-from evpowertrain.optimisation.sweep import SweepResult, compare, sweep
+from evpowertrain.optimisation.sweep import (
+    CHUNK,
+    MAX_GRID,
+    ChunkResult,
+    SweepResult,
+    compare,
+    grid_axes,
+    sweep,
+    sweep_in_chunks,
+)
+from evpowertrain.parallel import Executor, Place
 
 # Design columns of fronts.csv (NaN where a topology has no such variable).
 DESIGN_COLUMNS = ("front_kw", "front_ratio", "rear_kw", "rear_ratio", "battery_kwh")
@@ -179,6 +188,7 @@ def _start(
     on_generation: Callable[[Progress], None] | None,
     vehicle: Vehicle | None = None,
     restored: saved.Checkpoint | None = None,
+    write_checkpoint: Callable[[Path, saved.Checkpoint], None] = saved.write,
 ) -> Run:
     """The NSGA-II run of `case` and `topo` set up (or resumed from its checkpoint: `restored`
     when `check_checkpoint` has read and checked it already, else read here), over `vehicle`
@@ -197,6 +207,7 @@ def _start(
         nadir=nadir,
         on_generation=on_generation,
         restored=restored,
+        write_checkpoint=write_checkpoint,
     )
 
 
@@ -230,32 +241,67 @@ def run_optimisations(
     *,
     resume: bool = False,
     on_generation: Callable[[str, str, Progress], None] | None = None,
-    processes: int = 1,
+    executor: Executor | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, str]]:
-    """NSGA-II for every case x topology, checkpointing under `out`: each case's runs step in
-    lockstep (`lockstep.run_together`), the designs of its topologies evaluated in one engine
-    call each generation; with `processes` > 1 the cases run in that many processes
-    (processes.py). Each run's front is the one `optimise_topology` makes. Returns (Pareto
+    """NSGA-II for every case x topology, checkpointing under `out`: the runs of one case step
+    in lockstep (`lockstep.run_together`), the designs of its topologies evaluated in one engine
+    call each generation. With an `executor` (`parallel.open_executor`), its tasks are the
+    cases, each case's topologies split into as many groups as keep the executor's slots busy
+    (`task_groups`); progress and checkpoints come back to this process, which writes them.
+    Each run's front is the one `optimise_topology` makes, wherever it runs. Returns (Pareto
     sets, hypervolume history, no-feasible messages by "case topology")."""
     restored = _checked_checkpoints(study, out) if resume else {}
-    processes = min(processes, len(study.cases))
-    if processes > 1:
-        jobs = [
-            (study, case, out, resume, on_generation is not None, restored.get(case.name, {}))
-            for case in study.cases
+    groups = task_groups(study, executor.slots if executor is not None else 1)
+    if executor is None or not executor.distributed:
+        by_group = [
+            _optimise_case(
+                study, study.case(c), out, resume, on_generation, restored.get(c, {}), topos
+            )
+            for c, topos in groups
         ]
-        by_case = in_processes(_optimise_case_reporting, jobs, processes, on_generation)
     else:
-        by_case = [
-            _optimise_case(study, case, out, resume, on_generation, restored.get(case.name, {}))
-            for case in study.cases
+
+        def on_message(kind: str, *item) -> None:
+            if kind == "generation" and on_generation is not None:
+                case, topo, progress = item
+                on_generation(case, topo, Progress(**progress))
+            elif kind == "checkpoint":
+                path, data = item
+                saved.write_encoded(Path(path), data)
+
+        channel = executor.channel(on_message)
+        jobs = [
+            (c, topos, {t: restored[c][t] for t in topos if t in restored.get(c, {})})
+            for c, topos in groups
         ]
-    runs = [run for case_runs in by_case for run in case_runs]
+        by_group = executor.map(
+            _optimise_group_task,
+            jobs,
+            executor.share(study),
+            str(Path(out).absolute()),
+            resume,
+            on_generation is not None,
+            channel,
+        )
+    runs = [run for group in by_group for run in group]
     return (
         pd.concat([r.pareto for r in runs], ignore_index=True),
         pd.concat([r.history for r in runs], ignore_index=True),
         {f"{r.case} {r.topology}": r.no_feasible for r in runs if r.no_feasible},
     )
+
+
+def task_groups(study: Study, slots: int) -> list[tuple[str, list[str]]]:
+    """The tasks of a study's runs: (case, its topologies) in the study's order, each case's
+    topologies split into ceil(slots / cases) groups (at most one a topology), so that a
+    cluster of many workers gets more than one task a case. A group's runs step in lockstep."""
+    per_case = max(1, min(len(study.topologies), -(-slots // max(len(study.cases), 1))))
+    groups = []
+    for case in study.cases:
+        topos = list(study.topologies)
+        size = -(-len(topos) // per_case)
+        groups += [(case.name, topos[i : i + size]) for i in range(0, len(topos), size)]
+    return groups
 
 
 def _checked_checkpoints(study: Study, out: Path) -> dict[str, dict[str, saved.Checkpoint]]:
@@ -289,9 +335,12 @@ def _optimise_case(
     resume: bool,
     on_generation: Callable[[str, str, Progress], None] | None,
     restored: dict[str, saved.Checkpoint] | None = None,
+    topologies: list[str] | None = None,
+    write_checkpoint: Callable[[Path, saved.Checkpoint], None] = saved.write,
 ) -> list[TopologyRun]:
-    """Every topology of `case`, its runs in lockstep over one vehicle object (so that they
-    share engine calls), resumed from the checkpoints in `restored` (by topology) if given."""
+    """The `topologies` of `case` (default: all), their runs in lockstep over one vehicle
+    object (so that they share engine calls), resumed from the checkpoints in `restored` (by
+    topology) if given."""
     vehicle = study.vehicle_for(case)
     restored = restored or {}
     started = [
@@ -304,25 +353,52 @@ def _optimise_case(
             _per_run(on_generation, case.name, topo),
             vehicle,
             restored.get(topo),
+            write_checkpoint,
         )
-        for topo in study.topologies
+        for topo in (study.topologies if topologies is None else topologies)
     ]
     run_together(started)
     return [_finished(study, case, run) for run in started]
 
 
-def _optimise_case_reporting(
+def _optimise_group_task(
+    case: str,
+    topologies: list[str],
+    restored: dict[str, saved.Checkpoint],
     study: Study,
-    case: Case,
-    out: Path,
+    out: str,
     resume: bool,
     reporting: bool,
-    restored: dict[str, saved.Checkpoint],
+    channel,
 ) -> list[TopologyRun]:
-    """`_optimise_case` in a worker process, its progress sent to the caller (which it
-    checks is still there each generation, reporting or not)."""
-    callback = report if reporting else check_parent
-    return _optimise_case(study, case, out, resume, callback, restored)
+    """A cluster task: `_optimise_case` for a group of one case's topologies, its progress
+    (if `reporting`) and checkpoints sent to the client through `channel`, which checks each
+    generation that the job is still wanted (`parallel.TaskCancelled` if not)."""
+
+    def on_generation(case_name: str, topo: str, progress: Progress) -> None:
+        if reporting:
+            channel.send("generation", case_name, topo, _plain(vars(progress)))
+        else:
+            channel.send("alive")
+
+    def write_checkpoint(path: Path, checkpoint: saved.Checkpoint) -> None:
+        channel.send("checkpoint", str(path), saved.encode(checkpoint))
+
+    return _optimise_case(
+        study,
+        study.case(case),
+        Path(out),
+        resume,
+        on_generation,
+        restored,
+        topologies,
+        write_checkpoint,
+    )
+
+
+def _plain(values: dict) -> dict:
+    """Numbers as Python's own (they travel through the scheduler as msgpack)."""
+    return {k: v.item() if isinstance(v, np.generic) else v for k, v in values.items()}
 
 
 def _per_run(
@@ -372,16 +448,41 @@ def sweep_topology(
     points: int | None = None,
     resolution: dict[str, float] | None = None,
     on_batch: Callable[[int, int], None] | None = None,
+    executor: Executor | None = None,
+    chunked: ChunkedSweep | None = None,
 ) -> TopologySweep:
     """Evaluate every design of the full-factorial grid over one `topology` and `case` (a
     case or its name; None: the study's first) of `study`: `points` per variable and steps by
     variable in `resolution` (unit of the variable; default: the study's `[sweep]`). Writes
-    nothing. `on_batch(done, total)` is called after each batch of designs."""
+    nothing. `on_batch(done, total)` is called after each batch of designs. With an
+    `executor` on a cluster, or `chunked` settings (chunk size, finished chunks, sinks,
+    `limit`), the grid goes in chunks (`sweep.sweep_in_chunks`): the same result."""
     chosen = _case(study, case)
     topo = find_topology(topology).name
     problem = problem_for(study, chosen, topo)
     points, resolution = study.sweep.grid_for(topo, points, resolution)
-    result = sweep(problem, points, resolution, on_batch=on_batch)
+    if chunked is None and (executor is None or not executor.distributed):
+        result = sweep(problem, points, resolution, on_batch=on_batch)
+    else:
+        settings = chunked or ChunkedSweep()
+        axes = grid_axes(problem.space, points, resolution, limit=settings.limit)
+
+        def on_chunk(chunk, done: int, total: int) -> None:
+            if settings.on_chunk:
+                settings.on_chunk(chunk, done, total)
+            if on_batch:
+                on_batch(done, total)
+
+        result = sweep_in_chunks(
+            problem,
+            axes,
+            executor or Executor(Place(workers=1)),
+            settings.chunk_size,
+            finished=settings.finished,
+            sinks=settings.sinks,
+            every=settings.every,
+            on_chunk=on_chunk,
+        )
     return TopologySweep(
         chosen.name,
         topo,
@@ -391,10 +492,26 @@ def sweep_topology(
     )
 
 
+@dataclass(frozen=True)
+class ChunkedSweep:
+    """How a sweep goes in chunks (`sweep.sweep_in_chunks`): rows a chunk, the chunks done
+    already (a resumed sweep's, by index), where finished chunks go besides the front (a
+    journal, a store; `every`: with all their rows), what is called after each, and the
+    largest grid accepted (None: any)."""
+
+    chunk_size: int = CHUNK
+    finished: dict[int, ChunkResult] | None = None
+    sinks: tuple = ()
+    every: bool = False
+    on_chunk: Callable[[ChunkResult, int, int], None] | None = None
+    limit: int | None = MAX_GRID
+
+
 def sweep_check(
     study: Study,
     fronts: pd.DataFrame,
     on_batch: Callable[[str, int, int], None] | None = None,
+    executor: Executor | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The study's `[sweep]` reference grids and the optimiser fronts' hypervolume against
     theirs (on the study's normalisation when it sets one, else on the two fronts'). Returns
@@ -405,7 +522,9 @@ def sweep_check(
     for case in (study.case(c) for c in cases):
         for topo in study.sweep.topologies:
             label = f"sweep {case.name} {topo}"
-            swept = sweep_topology(study, topo, case, on_batch=_per_sweep(on_batch, label))
+            swept = sweep_topology(
+                study, topo, case, on_batch=_per_sweep(on_batch, label), executor=executor
+            )
             table, result = swept.pareto, swept.result
             tables.append(table)
             mine = fronts[(fronts["case"] == case.name) & (fronts["topology"] == topo)]

@@ -10,9 +10,11 @@ The same inputs give the same result, rows in the same order.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -20,9 +22,11 @@ from evpowertrain.errors import EvptError, invalid
 from evpowertrain.optimisation.design_space import DesignSpace
 from evpowertrain.optimisation.pareto import closest, hypervolume, merge, normalisation
 from evpowertrain.optimisation.problem import SizingProblem
+from evpowertrain.parallel import Executor
 
-MAX_GRID = 50_000_000  # designs; at ~0.6 ms each, about eight hours on one core
-BATCH = 20_000  # rows evaluated at once (about 13 s of engine time)
+MAX_GRID = 50_000_000  # designs a run on this machine accepts (about an hour on 2 cores)
+BATCH = 20_000  # rows evaluated at once
+CHUNK = 100_000  # rows of a task of a sweep in chunks (seconds of one core's work)
 
 
 @dataclass(frozen=True)
@@ -46,11 +50,13 @@ def grid_axes(
     space: DesignSpace,
     points: int | None = None,
     resolution: dict[str, float] | None = None,
+    limit: int | None = MAX_GRID,
 ) -> list[np.ndarray]:
     """The values of each variable of `space`, in order: `points` evenly spaced values from the
     lower to the upper bound inclusive, or, for a variable named in `resolution`, values a step
     apart (in the variable's unit: kW, kWh, cells; ratio has none) from the lower bound, with
-    the upper bound always included. Whole-number variables (cells) get whole numbers."""
+    the upper bound always included. Whole-number variables (cells) get whole numbers. A grid
+    of more than `limit` designs (None: no limit) is refused."""
     resolution = dict(resolution or {})
     for name, given in resolution.items():
         if name not in space.names:
@@ -73,13 +79,13 @@ def grid_axes(
     for v in space.variables:
         step = float(resolution[v.name]) if v.name in resolution else None
         count = points_each if step is None else math.floor((v.upper - v.lower) / step) + 2
-        if count > MAX_GRID:
-            raise _too_large(count, space, f"{v.name} alone has {count:,} values")
+        if limit is not None and count > limit:
+            raise _too_large(count, space, f"{v.name} alone has {count:,} values", limit)
         axes.append(_axis(v.lower, v.upper, v.integer, step, count))
     size = grid_size(axes)
-    if size > MAX_GRID:
+    if limit is not None and size > limit:
         shape = " x ".join(f"{n} {len(a)}" for n, a in zip(space.names, axes, strict=True))
-        raise _too_large(size, space, shape)
+        raise _too_large(size, space, shape, limit)
     return axes
 
 
@@ -99,12 +105,12 @@ def _axis(lower: float, upper: float, integer: bool, step: float | None, count: 
     return np.unique(np.clip(np.round(values), lo, hi))
 
 
-def _too_large(size: int, space: DesignSpace, detail: str) -> EvptError:
+def _too_large(size: int, space: DesignSpace, detail: str, limit: int) -> EvptError:
     return invalid(
         "grid size",
         size,
-        f"at most {MAX_GRID:,} designs ({space.topology.name}: {detail}); "
-        "use fewer points or a coarser resolution",
+        f"at most {limit:,} designs on this machine ({space.topology.name}: {detail}); "
+        "use fewer points or a coarser resolution, or run it on a Dask cluster (--scheduler)",
     )
 
 
@@ -127,6 +133,154 @@ def grid_batches(axes: Sequence[np.ndarray], batch_size: int = BATCH) -> Iterato
         yield np.stack([a[i] for a, i in zip(axes, index, strict=True)], axis=1)
 
 
+@dataclass(frozen=True)
+class ChunkResult:
+    """What one chunk of a grid (its rows `start` to `stop`, in `grid_batches` order) gave: its
+    non-dominated feasible designs `x` and objectives `f` (rows sorted, as `merge` leaves them),
+    designs `evaluated` and `feasible`, and, when none is feasible, its design closest to
+    feasibility (`closest_x`, `closest_g`; the first of a tie). With `every` set, also every
+    design's row, objectives and constraint values (`every_x`, `every_f`, `every_g`)."""
+
+    index: int
+    start: int
+    stop: int
+    x: np.ndarray
+    f: np.ndarray
+    evaluated: int
+    feasible: int
+    closest_x: np.ndarray | None = None
+    closest_g: np.ndarray | None = None
+    every_x: np.ndarray | None = None
+    every_f: np.ndarray | None = None
+    every_g: np.ndarray | None = None
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The result as named arrays (the journal's file; `every_*` left out)."""
+        out = {
+            "bounds": np.array([self.index, self.start, self.stop, self.evaluated, self.feasible]),
+            "x": self.x,
+            "f": self.f,
+        }
+        if self.closest_x is not None and self.closest_g is not None:
+            out.update(closest_x=self.closest_x, closest_g=self.closest_g)
+        return out
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray]) -> ChunkResult:
+        index, start, stop, evaluated, feasible = (int(v) for v in a["bounds"])
+        return cls(
+            index,
+            start,
+            stop,
+            np.asarray(a["x"], dtype=float),
+            np.asarray(a["f"], dtype=float),
+            evaluated,
+            feasible,
+            a.get("closest_x"),
+            a.get("closest_g"),
+        )
+
+    def checksum(self) -> str:
+        """SHA-256 of the result's arrays (shape, type and bytes of each, in name order)."""
+        digest = hashlib.sha256()
+        for name, value in sorted(self.arrays().items()):
+            value = np.ascontiguousarray(value)
+            digest.update(f"{name}:{value.dtype.str}:{value.shape};".encode())
+            digest.update(value.tobytes())
+        return digest.hexdigest()
+
+
+def chunks(total: int, chunk_size: int) -> list[tuple[int, int, int]]:
+    """(index, start, stop) of the chunks of a grid of `total` designs, `chunk_size` each."""
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer):
+        raise invalid("chunk size", chunk_size, "a whole number >= 1")
+    if chunk_size < 1:
+        raise invalid("chunk size", chunk_size, "a whole number >= 1")
+    starts = range(0, total, int(chunk_size))
+    return [(i, s, min(s + int(chunk_size), total)) for i, s in enumerate(starts)]
+
+
+def grid_rows(axes: Sequence[np.ndarray], start: int, stop: int) -> np.ndarray:
+    """Rows `start` to `stop` of the grid of `axes` (`grid_batches` order)."""
+    shape = tuple(len(a) for a in axes)
+    index = np.unravel_index(np.arange(start, stop), shape)
+    return np.stack([a[i] for a, i in zip(axes, index, strict=True)], axis=1)
+
+
+def evaluate_chunk(
+    index: int,
+    start: int,
+    stop: int,
+    problem: SizingProblem,
+    axes: Sequence[np.ndarray],
+    batch_size: int = BATCH,
+    every: bool = False,
+    on_batch: Callable[[int], None] | None = None,
+) -> ChunkResult:
+    """Evaluate rows `start` to `stop` of the grid of `axes` with `problem` (in batches of
+    `batch_size`; `on_batch(designs)` after each): a `ChunkResult`, a pure function of its
+    arguments (a sweep's task)."""
+    front_x = np.zeros((0, problem.n_var))
+    front_f = np.zeros((0, problem.n_obj))
+    feasible = 0
+    closest_x = closest_g = None
+    every_x, every_f, every_g = [], [], []
+    for s in range(start, stop, batch_size):
+        x = grid_rows(axes, s, min(s + batch_size, stop))
+        m = problem.metrics(x)
+        f, g = problem.objective_values(m), problem.constraint_values(m)
+        ok = np.all(g <= 0.0, axis=1)
+        feasible += int(ok.sum())
+        if ok.any():
+            front_x, front_f = merge(front_x, front_f, x[ok], f[ok])
+        elif feasible == 0:
+            closest_x, closest_g = closest(closest_x, closest_g, x, g)
+        if every:
+            every_x.append(x)
+            every_f.append(f)
+            every_g.append(g)
+        if on_batch:
+            on_batch(len(x))
+    if feasible:
+        closest_x = closest_g = None
+    kept = (np.vstack(every_x), np.vstack(every_f), np.vstack(every_g)) if every else (None,) * 3
+    return ChunkResult(
+        index, start, stop, front_x, front_f, stop - start, feasible, closest_x, closest_g, *kept
+    )
+
+
+class FrontMerger:
+    """The non-dominated feasible designs of chunk results taken in any order: the same result
+    whatever the order (the front is a set, kept sorted by design; of the closest infeasible
+    designs the least violating, on a tie the one earliest in the grid)."""
+
+    def __init__(self, n_var: int, n_obj: int):
+        self.x = np.zeros((0, n_var))
+        self.f = np.zeros((0, n_obj))
+        self.evaluated = self.feasible = 0
+        self._closest: tuple[float, int, np.ndarray, np.ndarray] | None = None
+
+    def add(self, chunk: ChunkResult) -> None:
+        self.evaluated += chunk.evaluated
+        self.feasible += chunk.feasible
+        if len(chunk.x):
+            self.x, self.f = merge(self.x, self.f, chunk.x, chunk.f)
+        if chunk.closest_x is not None and chunk.closest_g is not None:
+            cv = float(np.maximum(chunk.closest_g, 0.0).sum())
+            cv = math.inf if math.isnan(cv) else cv
+            mine = (cv, chunk.start, chunk.closest_x, chunk.closest_g)
+            if self._closest is None or mine[:2] < self._closest[:2]:
+                self._closest = mine
+
+    def result(self, axes: Sequence[np.ndarray]) -> SweepResult:
+        closest_x = closest_g = None
+        if self.feasible == 0 and self._closest is not None:
+            closest_x, closest_g = self._closest[2], self._closest[3]
+        return SweepResult(
+            self.x, self.f, tuple(axes), self.evaluated, self.feasible, closest_x, closest_g
+        )
+
+
 def sweep(
     problem: SizingProblem,
     points: int | None = None,
@@ -134,30 +288,68 @@ def sweep(
     batch_size: int = BATCH,
     on_batch: Callable[[int, int], None] | None = None,
 ) -> SweepResult:
-    """Evaluate every design of the grid of `problem.space` (see `grid_axes`) and return the
-    non-dominated feasible ones (all constraint values <= 0). `on_batch(done, total)` is
-    called after each batch with the designs evaluated so far and in all."""
+    """Evaluate every design of the grid of `problem.space` (see `grid_axes`) in this process
+    and return the non-dominated feasible ones (all constraint values <= 0). `on_batch(done,
+    total)` is called after each batch with the designs evaluated so far and in all. For a
+    sweep in chunks on a cluster, resumable and stored, see `workflow.sweep_study`."""
     axes = grid_axes(problem.space, points, resolution)
     total = grid_size(axes)
-    front_x = np.zeros((0, problem.n_var))
-    front_f = np.zeros((0, problem.n_obj))
-    evaluated = feasible = 0
-    closest_x = closest_g = None
-    for x in grid_batches(axes, batch_size):
-        m = problem.metrics(x)
-        f, g = problem.objective_values(m), problem.constraint_values(m)
-        ok = np.all(g <= 0.0, axis=1)
-        evaluated += len(x)
-        feasible += int(ok.sum())
-        if ok.any():
-            front_x, front_f = merge(front_x, front_f, x[ok], f[ok])
-        elif feasible == 0:
-            closest_x, closest_g = closest(closest_x, closest_g, x, g)
+    chunks(total, batch_size)  # (checks batch_size)
+    done = [0]
+
+    def step(designs: int) -> None:
+        done[0] += designs
         if on_batch:
-            on_batch(evaluated, total)
-    if feasible:
-        closest_x = closest_g = None
-    return SweepResult(front_x, front_f, tuple(axes), evaluated, feasible, closest_x, closest_g)
+            on_batch(done[0], total)
+
+    merged = FrontMerger(problem.n_var, problem.n_obj)
+    merged.add(evaluate_chunk(0, 0, total, problem, axes, batch_size, on_batch=step))
+    return merged.result(axes)
+
+
+class ChunkSink(Protocol):
+    """Where a chunked sweep's finished chunks go besides the front (a journal, a store)."""
+
+    def add(self, chunk: ChunkResult) -> None: ...
+
+
+def sweep_in_chunks(
+    problem: SizingProblem,
+    axes: Sequence[np.ndarray],
+    executor: Executor,
+    chunk_size: int = CHUNK,
+    *,
+    finished: dict[int, ChunkResult] | None = None,
+    sinks: Sequence[ChunkSink] = (),
+    every: bool = False,
+    batch_size: int = BATCH,
+    on_chunk: Callable[[ChunkResult, int, int], None] | None = None,
+) -> SweepResult:
+    """Every design of the grid of `axes`, in chunks of `chunk_size` rows, each a task of
+    `executor` (`evaluate_chunk`); the chunks in `finished` (by index: a resumed sweep's) are
+    not evaluated again. Each new chunk is handed to every sink (`every`: with all its rows)
+    once it is done, and `on_chunk(chunk, designs_done, designs_total)` called. The client
+    holds the front and a bounded number of chunks at a time, whatever the grid's size; the
+    result is the same whatever the executor, chunk size and the order chunks finish in."""
+    total = grid_size(axes)
+    plan = chunks(total, chunk_size)
+    finished = dict(finished or {})
+    merged = FrontMerger(problem.n_var, problem.n_obj)
+    done = 0
+    for chunk in sorted(finished.values(), key=lambda c: c.index):
+        merged.add(chunk)
+        done += chunk.evaluated
+    todo = [c for c in plan if c[0] not in finished]
+    problem_arg = executor.share(problem)
+    axes_arg = executor.share(tuple(np.asarray(a) for a in axes))
+    for _, chunk in executor.imap(evaluate_chunk, todo, problem_arg, axes_arg, batch_size, every):
+        for sink in sinks:
+            sink.add(chunk)
+        merged.add(chunk)
+        done += chunk.evaluated
+        if on_chunk:
+            on_chunk(chunk, done, total)
+    return merged.result(axes)
 
 
 def compare(
