@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -483,43 +484,103 @@ def sweep_command(
         Path | None, typer.Option(help="output folder (default: the study's)", parser=_out_path)
     ] = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help=REPLACE_HELP)] = False,
+    resume: Annotated[
+        bool,
+        typer.Option(
+            "--resume",
+            help="skip the chunks an earlier run of this sweep finished (its journal in "
+            "OUT/checkpoints); a sweep of other inputs is refused",
+        ),
+    ] = False,
+    store: Annotated[
+        Path | None,
+        typer.Option(
+            help="also write every evaluated design to this folder, as Parquet parts with a "
+            "manifest (store.json)",
+            parser=_out_path,
+        ),
+    ] = None,
+    chunk_size: Annotated[
+        int, typer.Option(min=1, help="designs a task evaluates (the unit of resume)")
+    ] = 100_000,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
-    """Full-factorial grid over one topology's design space: its non-dominated feasible
-    designs to DIR/sweep_front.csv (the columns of fronts.csv), compared with DIR/fronts.csv
-    when that holds the same case and topology of the same problem. A sweep adds to a folder
-    of sweeps or of an optimisation run of the same study and problems; any other folder that
-    is not empty is refused unless --overwrite."""
+    """Full-factorial grid over one topology's design space, in chunks on a local or remote
+    Dask cluster: its non-dominated feasible designs to DIR/sweep_front.csv (the columns of
+    fronts.csv), compared with DIR/fronts.csv when that holds the same case and topology of
+    the same problem. A sweep adds to a folder of sweeps or of an optimisation run of the same
+    study and problems; any other folder that is not empty is refused unless --overwrite.
+    Without --scheduler a grid may have at most 50 million designs."""
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
         Progress,
         TaskProgressColumn,
         TextColumn,
+        TimeElapsedColumn,
         TimeRemainingColumn,
     )
 
     from evpowertrain.optimisation.study import load_study
     from evpowertrain.workflow import output_folder, plan_sweep, study_topology, sweep_study
 
+    where = _place(scheduler, workers)
     study = load_study(study_file)
     topo = study_topology(study, topology, field="--topology")
     steps = _resolution_steps(resolution or [])
     folder = output_folder(study.output if out is None else out, field="--out")
-    plan = plan_sweep(study, topo, case=case, points=points, resolution=steps or None, out=folder)
+    plan = plan_sweep(
+        study,
+        topo,
+        case=case,
+        points=points,
+        resolution=steps or None,
+        out=folder,
+        where=where,
+        chunk_size=chunk_size,
+    )
     with Progress(
         TextColumn("{task.description}", markup=False, style="progress.description"),
         BarColumn(),
         TaskProgressColumn(),
         MofNCompleteColumn(),
+        TextColumn("{task.fields[rate]}"),
+        TimeElapsedColumn(),
         TimeRemainingColumn(),
         console=console,
     ) as progress:
-        task = progress.add_task(plan.label, total=None)
+        task = progress.add_task(plan.label, total=None, rate="")
+        clock: dict[str, float] = {}
+
+        def on_start(start) -> None:
+            eta = f", estimated {_seconds(start.estimated_s)}" if start.designs else ""
+            done = start.total - start.designs
+            resumed = f" ({done:,} done before)" if done else ""
+            console.print(
+                _literal(
+                    f"{start.total:,} designs{resumed}: {start.chunks:,} chunks on "
+                    f"{start.place}{eta}"
+                )
+            )
+            if start.dashboard:
+                console.print(_literal(f"dashboard: {start.dashboard}"))
+            clock.update(t=time.perf_counter(), done=float(done))
+            progress.update(task, completed=done, total=start.total)
+
+        def on_batch(done: int, total: int) -> None:
+            elapsed = time.perf_counter() - clock.get("t", time.perf_counter())
+            rate = (done - clock.get("done", 0.0)) / elapsed if elapsed > 0 else 0.0
+            progress.update(task, completed=done, total=total, rate=f"{rate:,.0f} designs/s")
+
         outcome = sweep_study(
             plan,
-            on_batch=lambda done, total: progress.update(task, completed=done, total=total),
+            on_batch=on_batch,
             overwrite=overwrite,
+            resume=resume,
+            store=store,
             on_notice=lambda message: console.print(_literal(message)),
+            on_start=on_start,
         )
     result = outcome.result
     console.print(
@@ -528,6 +589,8 @@ def sweep_command(
             f"{len(result.x)} on the front: {outcome.path}"
         )
     )
+    if store is not None:
+        console.print(_literal(f"every design: {store}/part-*.parquet (store.json)"))
     if outcome.no_feasible is not None:
         console.print(_literal(outcome.no_feasible))
     if outcome.hypervolume is not None:
@@ -536,6 +599,17 @@ def sweep_command(
             f"hypervolume: optimiser {hv.optimiser:.5f}, sweep {hv.sweep:.5f}, "
             f"difference {100 * hv.difference:+.2f} %"
         )
+
+
+def _seconds(value: float) -> str:
+    """A duration for people: s, min or h."""
+    if not math.isfinite(value):
+        return "unknown"
+    if value < 90:
+        return f"{value:.0f} s"
+    if value < 5400:
+        return f"{value / 60:.0f} min"
+    return f"{value / 3600:.1f} h"
 
 
 def _resolution_steps(items: list[str]) -> dict[str, float]:

@@ -40,6 +40,7 @@ FORMAT = "evpowertrain.manifest/1"
 KINDS = {
     "study": "evpt optimise / evpt study paper",
     "sweep": "evpt sweep",
+    "sweep-store": "evpt sweep --store",
     "validation": "evpt study validation",
     "fixed-power": "evpt study fixed-power",
     "fit-report": "evpt map fit --report",

@@ -232,7 +232,7 @@ class Executor:
                     yield i, value
             self._deliver()
 
-    def channel(self, handler: Callable[..., None]) -> Channel:
+    def channel(self, handler: Callable[..., None]) -> Channel | _DirectChannel:
         """A channel for tasks to send messages to `handler` here (progress, checkpoints):
         `channel.send(*item)` in a task calls `handler(*item)` in this thread, while
         `map`/`imap` wait (in this process: at once). Items must be plain values (numbers,

@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
 
+import numpy as np
 import pandas as pd
 
 from evpowertrain import files as atomic
@@ -23,20 +25,32 @@ from evpowertrain.files import output_folder
 from evpowertrain.folders import Claim, claim
 from evpowertrain.machine_fit.fit import FitResult
 from evpowertrain.model.topology import topology as find_topology
+from evpowertrain.optimisation import sweep_store
 from evpowertrain.optimisation.fingerprint import problem_fingerprint
 from evpowertrain.optimisation.nsga2 import Progress
+from evpowertrain.optimisation.objectives import METRICS
 from evpowertrain.optimisation.run import (
+    ChunkedSweep,
     checkpoint_path,
     hv_scale,
     objective_matrix,
+    problem_for,
     run_optimisations,
     sweep_check,
     sweep_topology,
 )
 from evpowertrain.optimisation.study import Case, Study
-from evpowertrain.optimisation.sweep import SweepResult, compare, grid_axes, grid_size
+from evpowertrain.optimisation.sweep import (
+    CHUNK,
+    MAX_GRID,
+    SweepResult,
+    chunks,
+    compare,
+    grid_axes,
+    grid_size,
+)
 from evpowertrain.outputs import CHECKPOINT_FOLDER, EXPLORER_FILE, REPORT_FILE, SWEEP_STUDY_FILE
-from evpowertrain.parallel import Executor, Place, open_executor
+from evpowertrain.parallel import Executor, Place, cores, open_executor
 from evpowertrain.reporting.comparison import BaseRun, comparable
 from evpowertrain.reporting.report import write_report
 from evpowertrain.results import read_run
@@ -437,8 +451,9 @@ def study_topology(study: Study, name: str, field: str = "topology") -> str:
 @dataclass(frozen=True)
 class SweepPlan:
     """A checked sweep of one case and topology of a study: the grid's `points` per variable
-    and `resolution` (steps) as the sweep will use them, its size in `designs`, and the
-    folder `out` that gets `sweep_front.csv`. Build it with `plan_sweep`."""
+    and `resolution` (steps) as the sweep will use them, its size in `designs`, the folder
+    `out` that gets `sweep_front.csv`, where it runs (`where`) and in chunks of how many
+    designs (`chunk_size`). Build it with `plan_sweep`."""
 
     study: Study
     case: Case
@@ -447,10 +462,16 @@ class SweepPlan:
     resolution: dict[str, float] | None
     designs: int
     out: Path
+    where: Place = Place(workers=1)
+    chunk_size: int = CHUNK
 
     @property
     def label(self) -> str:
         return f"sweep {self.case.name} {self.topology}"
+
+    @property
+    def chunks(self) -> int:
+        return -(-self.designs // self.chunk_size)
 
 
 def plan_sweep(
@@ -461,17 +482,54 @@ def plan_sweep(
     points: int | None = None,
     resolution: dict[str, float] | None = None,
     out: str | Path | None = None,
+    where: Place | None = None,
+    chunk_size: int = CHUNK,
 ) -> SweepPlan:
     """Check a sweep before it runs: `topology` is one of the study's, `case` one of its cases
     (default: the first), the grid of `points` per variable (default: the study's `[sweep]`)
-    or `resolution` steps (default: the study's, for this topology) is not too large, and `out`
-    (default: the study's output folder) is not a file."""
+    or `resolution` steps (default: the study's, for this topology) is not too large for
+    where it runs (`sweep.MAX_GRID` designs on this machine, with the time it would take; any
+    size on a cluster at a scheduler), and `out` (default: the study's output folder) is not a
+    file."""
+    where = where or Place(workers=1)
     topo = study_topology(study, topology)
     chosen = study.case(case) if case else study.cases[0]
     points, resolution = study.sweep.grid_for(topo, points, resolution)
-    designs = grid_size(grid_axes(study.space(topo), points, resolution))
+    space = study.space(topo)
+    designs = grid_size(grid_axes(space, points, resolution, limit=None))
+    if where.scheduler is None and designs > MAX_GRID:
+        rate = engine_rate(study, chosen, topo)
+        raise EvptError(
+            f"grid size = {designs:,} is not allowed on this machine: at most {MAX_GRID:,} "
+            f"designs without --scheduler (this one would take about "
+            f"{_duration(designs / rate)} at the {rate:,.0f} designs/s measured here); use "
+            "fewer points or a coarser resolution, or run it on a Dask cluster (--scheduler)"
+        )
+    chunks(designs, chunk_size)  # (checks the chunk size)
     folder = output_folder(study.output if out is None else out)
-    return SweepPlan(study, chosen, topo, points, resolution, designs, folder)
+    return SweepPlan(study, chosen, topo, points, resolution, designs, folder, where, chunk_size)
+
+
+def engine_rate(study: Study, case: Case, topo: str, designs: int = 2000) -> float:
+    """Designs a second this machine evaluates for `case` and `topo` of `study` (all its
+    cores), measured on `designs` random designs after a warm-up."""
+    problem = problem_for(study, case, topo)
+    rng = np.random.default_rng(0)
+    lower = np.array([v.lower for v in problem.space.variables])
+    upper = np.array([v.upper for v in problem.space.variables])
+    problem.metrics(lower + rng.random((64, len(lower))) * (upper - lower))  # compile, load
+    x = lower + rng.random((designs, len(lower))) * (upper - lower)
+    start = time.perf_counter()
+    problem.metrics(x)
+    return designs / max(time.perf_counter() - start, 1e-9)
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
 
 
 @dataclass(frozen=True)
@@ -504,11 +562,22 @@ def sweep_study(
     on_batch: Callable[[int, int], None] | None = None,
     *,
     overwrite: bool = False,
+    resume: bool = False,
+    store: str | Path | None = None,
     on_notice: Callable[[str], None] | None = None,
+    on_start: Callable[[SweepStart], None] | None = None,
 ) -> SweepOutcome:
-    """Evaluate every design of the grid of `plan` (`on_batch(done, total)` after each batch),
-    write its non-dominated feasible designs to `plan.out/sweep_front.csv` (atomically, keeping
-    the rows of other cases and topologies), and compare them with `plan.out/fronts.csv`.
+    """Evaluate every design of the grid of `plan` (`on_batch(done, total)` after each chunk)
+    where the plan runs it, in chunks; write its non-dominated feasible designs to
+    `plan.out/sweep_front.csv` (atomically, keeping the rows of other cases and topologies),
+    and compare them with `plan.out/fronts.csv`.
+
+    Every finished chunk is recorded in the folder's journal (`sweep_store.SweepJournal`), so
+    that a sweep stopped (killed, or its scheduler gone) and run again with `resume` skips
+    the chunks done; a journal of other inputs (another problem, grid or chunk size) refuses
+    to resume. `store`: a folder for every evaluated design as Parquet parts
+    (`sweep_store.SweepStore`). `on_start(start)` is called once the executor is up, before
+    the first chunk, with what the sweep will do and its estimated time.
 
     The folder is claimed (`folders.claim`): a sweep adds to a folder of sweeps or of an
     optimisation run, but only of the same problems: rows already in sweep_front.csv of a case
@@ -516,12 +585,64 @@ def sweep_study(
     another study, are refused before the sweep, unless `overwrite` (which replaces the
     folder's results). The optimiser's front of this case and topology is compared only when
     it was found for the same problem; otherwise `on_notice` says why it is not."""
+    if resume and overwrite:
+        raise EvptError(
+            "--resume and --overwrite do not go together: continue a sweep or replace it"
+        )
     mode = "overwrite" if overwrite else "fresh"
     names = [results.SWEEP_PARETO_FILE, SWEEP_STUDY_FILE]
-    with claim(
-        plan.out, "sweep", mode=mode, command="evpt sweep", joins=("sweep", "study"), expect=names
-    ) as folder:
-        return _sweep_claimed(plan, folder, on_batch, on_notice or (lambda message: None))
+    store_folder = output_folder(store, field="--store") if store is not None else None
+    if store_folder is not None and store_folder.resolve() == plan.out.resolve():
+        raise invalid("--store", str(store), "a folder other than the sweep's --out folder")
+    with contextlib.ExitStack() as stack:
+        folder = stack.enter_context(
+            claim(
+                plan.out,
+                "sweep",
+                mode=mode,
+                command="evpt sweep",
+                joins=("sweep", "study"),
+                expect=names,
+                scratch=[CHECKPOINT_FOLDER],
+            )
+        )
+        stored = None
+        if store_folder is not None:
+            stored = stack.enter_context(
+                claim(
+                    store_folder,
+                    "sweep-store",
+                    mode="overwrite" if overwrite else "resume" if resume else "fresh",
+                    command="evpt sweep --store",
+                    can_resume=True,
+                )
+            )
+        return _sweep_claimed(
+            plan,
+            folder,
+            on_batch,
+            on_notice or (lambda message: None),
+            resume,
+            stored,
+            on_start,
+        )
+
+
+@dataclass(frozen=True)
+class SweepStart:
+    """What a sweep is about to do: `designs` to evaluate (of `total`; the rest done by an
+    earlier run), in `chunks` chunks, where (`place`, the cluster's `slots` tasks at once)
+    and its estimated time (`estimated_s`, from `rate` designs/s measured on this machine
+    and shared over the slots; NaN when not measured)."""
+
+    designs: int
+    total: int
+    chunks: int
+    place: str
+    slots: int
+    rate: float
+    estimated_s: float
+    dashboard: str | None = None
 
 
 def _sweep_claimed(
@@ -529,6 +650,9 @@ def _sweep_claimed(
     folder: Claim,
     on_batch: Callable[[int, int], None] | None,
     on_notice: Callable[[str], None],
+    resume: bool = False,
+    stored: Claim | None = None,
+    on_start: Callable[[SweepStart], None] | None = None,
 ) -> SweepOutcome:
     study, case, topo = plan.study, plan.case, plan.topology
     key = f"{case.name} {topo}"
@@ -543,9 +667,62 @@ def _sweep_claimed(
         if {"case", "topology"} <= set(old.columns):
             kept = old[(old["case"] != case.name) | (old["topology"] != topo)]
             _same_problems(folder, study, kept)
-    swept = sweep_topology(
-        study, topo, case, points=plan.points, resolution=plan.resolution, on_batch=on_batch
+    space = study.space(topo)
+    axes = grid_axes(space, plan.points, plan.resolution, limit=None)
+    ident = sweep_store.identity(mine, axes, plan.chunk_size)
+    journal = sweep_store.SweepJournal(
+        plan.out / CHECKPOINT_FOLDER / f"sweep__{checkpoint_path(Path(), case, topo).stem}",
+        ident,
+        _admitting(folder),
     )
+    finished = journal.open(resume, on_notice)
+    sinks: list = [journal]
+    if stored is not None:
+        problem = problem_for(study, case, topo)
+        store = sweep_store.SweepStore(
+            stored.root,
+            ident,
+            space.names,
+            [(METRICS[o].column(study.range_cycle), METRICS[o].maximise) for o in study.objectives],
+            problem.constraint_labels,
+            _admitting(stored),
+        )
+        in_store = store.open(resume and stored.resumed)
+        finished = {i: c for i, c in finished.items() if i in in_store}
+        sinks.insert(0, store)
+    todo = plan.designs - sum(c.evaluated for c in finished.values())
+    chunks_left = plan.chunks - len(finished)
+    with open_executor(plan.where, chunks_left, setup=warm_engine) as executor:
+        if on_start is not None:
+            rate = engine_rate(study, case, topo) if todo > 0 else math.nan
+            per_slot = rate / cores() if executor.distributed else rate
+            speed = per_slot * executor.slots * (executor.threads if executor.distributed else 1)
+            on_start(
+                SweepStart(
+                    todo,
+                    plan.designs,
+                    chunks_left,
+                    executor.place.label if executor.distributed else "this process",
+                    executor.slots,
+                    speed,
+                    todo / speed if speed > 0 else math.nan,
+                    executor.dashboard,
+                )
+            )
+        swept = sweep_topology(
+            study,
+            topo,
+            case,
+            points=plan.points,
+            resolution=plan.resolution,
+            on_batch=on_batch,
+            executor=executor,
+            chunked=ChunkedSweep(
+                plan.chunk_size, finished, tuple(sinks), every=stored is not None, limit=None
+            ),
+        )
+    if stored is not None:
+        store.save(complete=True)
     front, result = swept.pareto, swept.result
     rows = pd.concat([kept, front], ignore_index=True) if kept is not None and len(kept) else front
     atomic.write_csv(path, rows, float_format="%.10g")
@@ -575,6 +752,18 @@ def _sweep_claimed(
                     hv["hv_front"], hv["hv_reference"], hv["difference"]
                 )
     return SweepOutcome(path, front, result, no_feasible, comparison)
+
+
+def _admitting(folder: Claim) -> Callable[[Path], None]:
+    """For a journal or store in `folder`: record each file in its manifest before it is
+    written (the claim admits only files it expects)."""
+
+    def admit(path: Path) -> None:
+        rel = folder.relative(path)
+        if rel is not None and rel not in folder.expected:
+            folder.expect([rel])
+
+    return admit
 
 
 def _same_study(folder: Claim, study: Study) -> None:
