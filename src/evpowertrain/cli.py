@@ -140,13 +140,26 @@ def fixed_power_command(
     ),
     vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="vehicle TOML")] = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help=REPLACE_HELP)] = False,
+    scheduler: SchedulerOption = None,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            "--workers",
+            min=1,
+            help="run its searches on a local Dask cluster of this many worker processes; "
+            "default 1, in this process (the study takes seconds, less than a cluster's start)",
+        ),
+    ] = None,
 ) -> None:
     """The paper's fixed 80 kW comparison of the four topologies (Tables 4 and 5)."""
     from evpowertrain.workflow import run_fixed_power
 
+    where = _place(scheduler, workers if workers is not None or scheduler else 1)
     vehicle = load_vehicle(vehicle_file)
     with _stage_spinner() as on_stage:
-        result, page = run_fixed_power(vehicle, out, overwrite=overwrite, progress=on_stage)
+        result, page = run_fixed_power(
+            vehicle, out, overwrite=overwrite, progress=on_stage, where=where
+        )
     console.print(Markdown(result.summary))
     console.print(_literal("written: " + ", ".join(str(f) for f in [*result.files, page])))
 
@@ -208,6 +221,8 @@ def validation_command(
         ),
     ] = False,
     overwrite: Annotated[bool, typer.Option("--overwrite", help=REPLACE_HELP)] = False,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
 ) -> None:
     """Validate against EPA dynamometer tests: simulated and measured wall energy of every
     car, city and highway, after fitting three fleet-wide parameters (docs/validation.md)."""
@@ -235,6 +250,7 @@ def validation_command(
             f"--machine-decel-limit-g = {machine_decel_limit_g:g} is not allowed: a "
             "deceleration of more than 0 and at most 2 g"
         )
+    where = _place(scheduler, workers)
     rules = BuildRules(
         not keep_machine_drag,
         top_speed_kmh,
@@ -253,7 +269,7 @@ def validation_command(
     fixed = (*read_parameters(parameters), str(parameters)) if parameters else None
     with _stage_spinner() as on_stage:
         result, page = run_validation(
-            out, cars, fixed, rules, overwrite=overwrite, progress=on_stage
+            out, cars, fixed, rules, overwrite=overwrite, progress=on_stage, where=where
         )
     table = Table("test", "configurations", "MAE %", "bias %", "worst %", "worst case")
     for row in result.summary.itertuples(index=False):

@@ -369,22 +369,23 @@ def run_validation(
     *,
     overwrite: bool = False,
     progress: Callable[[str], None] | None = None,
+    where: Place | None = None,
 ) -> tuple[ValidationResult, Path]:
     """`studies.validation.run` into the claimed folder `out` (kind "validation": a folder
     holding a validation, another command's results or a user's files is refused unless
-    `overwrite`), then its explorer page. Returns (the validation's result, the page's path)."""
+    `overwrite`), then its explorer page; its configurations simulated `where` (default: in
+    this process). Returns (the validation's result, the page's path)."""
     from evpowertrain.studies import validation
 
     step = progress or (lambda message: None)
     extra = {} if rules is None else {"rules": rules}
-    return _study_with_page(
-        "validation",
-        VALIDATION_FILES,
-        out,
-        overwrite,
-        step,
-        lambda folder: validation.run(folder, cars, fixed, progress=step, **extra),
-    )
+
+    def work(folder: Path):
+        tasks = len(cars.configurations)
+        with open_executor(where or Place(workers=1), tasks, setup=warm_engine) as executor:
+            return validation.run(folder, cars, fixed, progress=step, executor=executor, **extra)
+
+    return _study_with_page("validation", VALIDATION_FILES, out, overwrite, step, work)
 
 
 def run_fixed_power(
@@ -393,10 +394,10 @@ def run_fixed_power(
     *,
     overwrite: bool = False,
     progress: Callable[[str], None] | None = None,
+    where: Place | None = None,
 ) -> tuple[FixedPowerResult, Path]:
     """`studies.fixed_power.run` into the claimed folder `out` (kind "fixed-power", refused as
     `run_validation`'s is), then its explorer page. Returns (its result, the page's path)."""
-    from evpowertrain.studies import fixed_power
 
     step = progress or (lambda message: None)
     return _study_with_page(
@@ -405,8 +406,15 @@ def run_fixed_power(
         out,
         overwrite,
         step,
-        lambda folder: fixed_power.run(vehicle, folder, step),
+        lambda folder: _fixed_power(vehicle, folder, step, where or Place(workers=1)),
     )
+
+
+def _fixed_power(vehicle: Vehicle, folder: Path, step, where: Place) -> FixedPowerResult:
+    from evpowertrain.studies import fixed_power
+
+    with open_executor(where, len(fixed_power.SEARCHES), setup=warm_engine) as executor:
+        return fixed_power.run(vehicle, folder, step, executor)
 
 
 def _study_with_page(

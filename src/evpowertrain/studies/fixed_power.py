@@ -17,6 +17,7 @@ from evpowertrain.model.cycles import load_cycle
 from evpowertrain.model.design import DesignBatch, default_design
 from evpowertrain.model.topology import PRESETS, AxleDrive, topology
 from evpowertrain.model.vehicle import Vehicle
+from evpowertrain.parallel import Executor
 from evpowertrain.reporting.map_figures import operating_points_figure
 from evpowertrain.reporting.markdown import md
 
@@ -248,17 +249,36 @@ def operating_points(vehicle: Vehicle, batch: DesignBatch, cycle: str = "cadc") 
     return pd.concat(frames, ignore_index=True)
 
 
-def run(vehicle: Vehicle, out_dir: Path, progress=None) -> FixedPowerResult:
+def run(
+    vehicle: Vehicle, out_dir: Path, progress=None, executor: Executor | None = None
+) -> FixedPowerResult:
     """Run the study and write table4.csv, table5.csv, operating_points.csv, envelopes.csv,
     summary.md and the operating-point figure (PNG and SVG) to `out_dir`, locked for the run
-    (`files.folder_lock`), each file atomically once every table is made."""
+    (`files.folder_lock`), each file atomically once every table is made. With an `executor`
+    on a cluster, its independent searches (the smallest machines, the envelope evidence) are
+    its tasks: the same tables."""
     step = progress or (lambda message: None)
     out_dir = atomic.output_folder(out_dir, field="--out")
     with atomic.folder_lock(out_dir):
-        return _run_locked(vehicle, out_dir, step)
+        return _run_locked(vehicle, out_dir, step, executor)
 
 
-def _run_locked(vehicle: Vehicle, out_dir: Path, step) -> FixedPowerResult:
+#: The study's independent searches: (function, its arguments after the vehicle).
+SEARCHES = (
+    ("smallest SM-SA machine that follows the CADC", "smallest_machine_kw", ("SM-SA", "cadc")),
+    ("and the CADC at 130 km/h", "smallest_machine_kw", ("SM-SA", "cadc130")),
+    ("which machine envelope the paper's figures support", "envelope_evidence", ()),
+)
+
+
+def _search(function: str, args: tuple, vehicle: Vehicle):
+    """A task: one of `SEARCHES` (named, so that a worker looks the function up here)."""
+    return {"smallest_machine_kw": smallest_machine_kw, "envelope_evidence": envelope_evidence}[
+        function
+    ](vehicle, *args)
+
+
+def _run_locked(vehicle: Vehicle, out_dir: Path, step, executor=None) -> FixedPowerResult:
     """The work of `run` in its locked folder: every table first, then the files."""
     batch = fixed_power_batch(vehicle)
     step("sizing (Table 4)")
@@ -266,11 +286,16 @@ def _run_locked(vehicle: Vehicle, out_dir: Path, step) -> FixedPowerResult:
     step("simulating CADC, NEDC and 0-100 km/h (Table 5)")
     results = evaluate(vehicle, batch, "cadc", "nedc")
     t5 = table5(results)
-    step("smallest SM-SA machine that follows the CADC")
-    smallest = smallest_machine_kw(vehicle, "SM-SA", "cadc")
-    smallest_130 = smallest_machine_kw(vehicle, "SM-SA", "cadc130")
-    step("which machine envelope the paper's figures support")
-    envelopes = envelope_evidence(vehicle)
+    jobs = [(function, args) for _, function, args in SEARCHES]
+    if executor is not None and executor.distributed:
+        step("the smallest machines and the envelope evidence, on the cluster")
+        smallest, smallest_130, envelopes = executor.map(_search, jobs, vehicle)
+    else:
+        found = []
+        for (message, _, _), job in zip(SEARCHES, jobs, strict=True):
+            step(message)
+            found.append(_search(*job, vehicle))
+        smallest, smallest_130, envelopes = found
     step("operating points and figure")
     points = operating_points(vehicle, batch, "cadc")
     baseline_range = float(t5.loc[t5["topology"] == "SM-SA", "range_nedc_km"].iloc[0])

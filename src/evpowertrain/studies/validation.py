@@ -37,10 +37,12 @@ from evpowertrain.fleet.test_car import DEFAULT_RULES, BuildRules
 from evpowertrain.model import sizing
 from evpowertrain.model.cycles import load_cycle
 from evpowertrain.model.vehicle import load_vehicle
+from evpowertrain.parallel import Executor
 from evpowertrain.reporting.front_figures import save
 from evpowertrain.reporting.markdown import markdown_table, md
 
 CYCLES = {CITY: "udds", HIGHWAY: "hwfet"}
+PARTS_PER_SLOT = 2  # tasks of configurations a slot of a cluster gets, each simulation
 RESULT_COLUMNS = (
     "config_id",
     "make",
@@ -74,13 +76,22 @@ def simulate_fleet(
     cars: pd.DataFrame,
     parameters: FleetParameters,
     rules: BuildRules = DEFAULT_RULES,
+    executor: Executor | None = None,
 ) -> pd.DataFrame:
     """One row per configuration and test (`RESULT_COLUMNS`): measured and simulated wall
     energy (kWh/100 km), the error (%), the simulated energy from the battery's cells,
     whether the design follows the test (with the reason where it does not, or where no
     vehicle could be built from the row), the gear rule used, the share of the machines'
     drag taken off the coast-down curve, the drivetrain facts used (`fleet/test_car.py`) and
-    whether the row looks like a label value (`fleet/epa.py`, rule 10)."""
+    whether the row looks like a label value (`fleet/epa.py`, rule 10). With an `executor` on
+    a cluster, the configurations go in parts (`PARTS_PER_SLOT` a slot), the rows put
+    together in the list's order: the same table."""
+    if executor is not None and executor.distributed and len(cars) > 1:
+        parts = min(len(cars), PARTS_PER_SLOT * executor.slots)
+        bounds = np.linspace(0, len(cars), parts + 1).round().astype(int)
+        jobs = [(cars.iloc[a:b],) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+        tables = executor.map(simulate_fleet, jobs, parameters, rules)
+        return pd.concat(tables, ignore_index=True)
     cycles = {test: load_cycle(name) for test, name in CYCLES.items()}
     base = load_vehicle()  # the cells, gearbox and settings every car shares: read once
     table = read_drivetrains(rules.drivetrain_table) if rules.drivetrain_facts else None
@@ -176,6 +187,7 @@ def fit_parameters(
     cars: pd.DataFrame,
     rules: BuildRules = DEFAULT_RULES,
     progress: Callable[[str], None] | None = None,
+    executor: Executor | None = None,
 ) -> tuple[FleetParameters, dict]:
     """The fleet parameters that minimise the squared relative errors of every configuration's
     city and highway wall energy, 100 % for a test the design cannot follow (scipy's bounded
@@ -192,7 +204,7 @@ def fit_parameters(
     def residuals(x: np.ndarray) -> np.ndarray:
         calls[0] += 1
         step(f"fitting the fleet parameters: simulation {calls[0]}")
-        table = simulate_fleet(cars, FleetParameters.from_array(x), rules)
+        table = simulate_fleet(cars, FleetParameters.from_array(x), rules, executor)
         if calls[0] == 1:  # at the start values, before the solver moves them
             check_simulated(table, "at the fit's start values")
             followed = int(table["feasible"].sum())
@@ -382,6 +394,7 @@ def run(
     fixed: tuple[FleetParameters, str | None, str] | None = None,
     rules: BuildRules = DEFAULT_RULES,
     progress: Callable[[str], None] | None = None,
+    executor: Executor | None = None,
 ) -> ValidationResult:
     """Fit the fleet parameters on the test car list `cars` (`read_test_car_list`), or take
     `fixed` ones (parameters, the list they were fitted on, the file they came from:
@@ -401,7 +414,9 @@ def run(
     with atomic.folder_lock(out_dir):
         if fixed is None:
             try:  # label values are no test results: not fitted on
-                parameters, fit = fit_parameters(test_results(cars.configurations), rules, step)
+                parameters, fit = fit_parameters(
+                    test_results(cars.configurations), rules, step, executor
+                )
             except EvptError as exc:
                 raise EvptError(f"test car list {cars.source}: {exc}") from None
             fitted_on: str | None = str(cars.source)
@@ -409,7 +424,7 @@ def run(
             parameters, fitted_on, origin = fixed
             fit = {"method": f"fixed, read from {origin}", "evaluated_on": str(cars.source)}
         step("simulating every configuration with the fleet parameters")
-        results = simulate_fleet(cars.configurations, parameters, rules)
+        results = simulate_fleet(cars.configurations, parameters, rules, executor)
         where = "with the fitted parameters" if fixed is None else f"with those of {origin}"
         try:
             check_simulated(results, where)
