@@ -273,9 +273,9 @@ SEARCHES = (
 
 def _search(function: str, args: tuple, vehicle: Vehicle):
     """A task: one of `SEARCHES` (named, so that a worker looks the function up here)."""
-    return {"smallest_machine_kw": smallest_machine_kw, "envelope_evidence": envelope_evidence}[
-        function
-    ](vehicle, *args)
+    if function == "smallest_machine_kw":
+        return smallest_machine_kw(vehicle, *args)
+    return envelope_evidence(vehicle, *args)
 
 
 def _run_locked(vehicle: Vehicle, out_dir: Path, step, executor=None) -> FixedPowerResult:
