@@ -363,6 +363,7 @@ def open_executor(
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=":0" if _has_dashboard() else None,
+                worker_dashboard_address=None,
                 silence_logs=logging.ERROR,
             )
             client = Client(cluster, set_as_default=False)
