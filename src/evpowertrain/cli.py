@@ -370,6 +370,18 @@ def _place(scheduler: str | None, workers: int | None):
     return place(scheduler, workers)
 
 
+#: The --certify option of the commands that run a study.
+CertifyOption = Annotated[
+    bool,
+    typer.Option(
+        "--certify",
+        help="check every case and topology's front against a grid-refinement sequence of "
+        "dense sweeps (sweep_check.csv: one row per case, topology and resolution; "
+        "docs/paper-reproduction.md section 8), instead of the study's [sweep]; long: about "
+        "20 minutes for the paper study on 2 cores, minutes on a cluster",
+    ),
+]
+
 #: The --compare option of the commands that write a report.
 CompareOption = Annotated[
     Path | None,
@@ -391,6 +403,7 @@ def _run_study(
     overwrite: bool = False,
     command: str = "",
     where=None,
+    certify: bool = False,
 ) -> None:
     from evpowertrain.workflow import run_study
 
@@ -430,6 +443,7 @@ def _run_study(
             compare=compare,
             where=where,
             command=command,
+            certify=certify,
         )
     for key, message in result.infeasible.items():
         console.print(Text.assemble((str(key), "bold red"), f": {message}"))
@@ -452,6 +466,7 @@ def optimise(
     compare: CompareOption = None,
     scheduler: SchedulerOption = None,
     workers: WorkersOption = None,
+    certify: CertifyOption = False,
 ) -> None:
     """Optimise every topology and case of a study: Pareto fronts, optima, figures, report;
     with --compare BASE_DIR, the report also shows what moved against that earlier run."""
@@ -459,7 +474,8 @@ def optimise(
 
     where = _place(scheduler, workers)
     study = load_study(study_file).with_algorithm(population, generations, seed)
-    _run_study(study, out, resume, compare, overwrite, f"evpt optimise {study_file}", where)
+    command = f"evpt optimise {study_file}"
+    _run_study(study, out, resume, compare, overwrite, command, where, certify)
 
 
 @study_app.command("paper")
@@ -472,13 +488,15 @@ def paper_command(
     compare: CompareOption = None,
     scheduler: SchedulerOption = None,
     workers: WorkersOption = None,
+    certify: CertifyOption = False,
 ) -> None:
     """The paper's optimisation study: four topologies, unladen and with 395 kg payload,
     Tables 6-7, Figures 13-17 and the check of its conclusions (packaged paper.toml)."""
     from evpowertrain.optimisation.study import load_study
 
     where = _place(scheduler, workers)
-    _run_study(load_study("paper"), out, resume, compare, overwrite, "evpt study paper", where)
+    command = "evpt study paper" + (" --certify" if certify else "")
+    _run_study(load_study("paper"), out, resume, compare, overwrite, command, where, certify)
 
 
 @app.command("sweep")

@@ -93,6 +93,7 @@ def run_study(
     compare: str | Path | None = None,
     where: Place | None = None,
     command: str = "",
+    certify: bool = False,
 ) -> StudyResult:
     """Run `study` and write its results under `out` (default: the study's output folder);
     with `compare`, the results folder of another run, the report sets this run beside it.
@@ -108,7 +109,9 @@ def run_study(
     fresh run and says so (`on_notice`). The outputs are written only once the optimisations
     and sweeps are done, each atomically: a run that fails or is killed leaves every earlier
     output whole (the old file or the new one). `command` is the command line the manifest
-    records (default: the study's name)."""
+    records (default: the study's name). `certify`: check every case and topology's front
+    against a grid-refinement sequence (`optimisation.certify`) instead of the study's
+    `[sweep]`, into sweep_check.csv and sweep_front.csv."""
     start = time.perf_counter()
     extension = report_extension(study)  # an unknown report_reference fails before any work
     out = output_folder(study.output if out is None else out, field="--out")
@@ -128,7 +131,7 @@ def run_study(
         for c in study.cases
         for t in study.topologies
     ]
-    expect = [p.as_posix() for p in checkpoints] + _study_outputs(study)
+    expect = [p.as_posix() for p in checkpoints] + _study_outputs(study, certify)
     with claim(
         out,
         "study",
@@ -146,11 +149,20 @@ def run_study(
         runs = len(study.cases) * len(study.topologies)
         with open_executor(where or Place(workers=1), runs, setup=warm_engine) as executor:
             return _run_locked(
-                study, folder, start, resume, on_generation, on_stage, extension, base, executor
+                study,
+                folder,
+                start,
+                resume,
+                on_generation,
+                on_stage,
+                extension,
+                base,
+                executor,
+                certify,
             )
 
 
-def _study_outputs(study: Study) -> list[str]:
+def _study_outputs(study: Study, certify: bool = False) -> list[str]:
     """The files every run of `study` writes (its figures aside), checked before it starts."""
     names = [
         results.STUDY_FILE,
@@ -162,7 +174,7 @@ def _study_outputs(study: Study) -> list[str]:
         EXPLORER_FILE,
         *(f"{o.name}.csv" for o in study.optima),
     ]
-    if study.sweep.topologies:
+    if study.sweep.topologies or certify:
         names += [results.SWEEP_PARETO_FILE, results.SWEEP_CHECK_FILE]
     return names
 
@@ -177,6 +189,7 @@ def _run_locked(
     extension,
     base: BaseRun | None,
     executor: Executor,
+    certify: bool = False,
 ) -> StudyResult:
     """The work of `run_study` in its claimed `folder`: every computation first, then the
     outputs."""
@@ -185,7 +198,20 @@ def _run_locked(
         study, out, resume=resume, on_generation=on_generation, executor=executor
     )
     check = sweep_fronts = None
-    if study.sweep.topologies:
+    swept = study.sweep.topologies
+    if certify:
+        from evpowertrain.optimisation.certify import certify as certify_fronts
+
+        swept = study.topologies
+        sweep_fronts, check = certify_fronts(
+            study,
+            fronts,
+            executor,
+            on_progress=(lambda label, level, d, t: on_stage(f"{label} level {level}: {d:,}/{t:,}"))
+            if on_stage
+            else None,
+        )
+    elif study.sweep.topologies:
         if on_stage:
             on_stage("dense reference sweeps")
         sweep_fronts, check = sweep_check(
@@ -211,7 +237,7 @@ def _run_locked(
     atomic.write_text(out / results.NO_FEASIBLE_FILE, json.dumps(infeasible, indent=2))
     folder.record_problems("fronts", problem_fingerprints(study, study.topologies))
     if sweep_fronts is not None:
-        folder.record_problems("sweep", problem_fingerprints(study, study.sweep.topologies))
+        folder.record_problems("sweep", problem_fingerprints(study, swept))
     seconds = time.perf_counter() - start
     files += write_report(
         out,

@@ -405,12 +405,18 @@ def no_feasible_lines(no_feasible: dict[str, str]) -> list[str]:
 
 def sweep_lines(sweep: pd.DataFrame) -> list[str]:
     """The optimised fronts' hypervolume against the dense sweep's."""
-    extra = [c for c in ("points_per_variable", "evaluated", "within_1pct") if c in sweep]
-    view = sweep[["case", "topology", "hv_front", "hv_reference", "difference", *extra]].copy()
-    for column in ("hv_front", "hv_reference", "difference"):
-        view[column] = view[column].map(lambda v: _fmt(float(v), 4))
-    if "within_1pct" in view:
-        view["within_1pct"] = view["within_1pct"].map(lambda v: _fmt(bool(v)))
+    lead = [c for c in ("case", "topology", "level", "method") if c in sweep]
+    extra = [
+        c for c in ("points_per_variable", "evaluated", "within_1pct", "grid_error") if c in sweep
+    ]
+    extra += [c for c in ("within_0_5pct_of_finest",) if c in sweep]
+    view = sweep[[*lead, "hv_front", "hv_reference", "difference", *extra]].copy()
+    for column in ("hv_front", "hv_reference", "difference", "grid_error"):
+        if column in view:
+            view[column] = view[column].map(lambda v: _fmt(float(v), 4))
+    for column in ("within_1pct", "within_0_5pct_of_finest"):
+        if column in view:
+            view[column] = view[column].map(lambda v: _fmt(bool(v)))
     return [
         "## Optimiser check against the sweep",
         "",
