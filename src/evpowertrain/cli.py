@@ -154,7 +154,7 @@ def fixed_power_command(
     """The paper's fixed 80 kW comparison of the four topologies (Tables 4 and 5)."""
     from evpowertrain.workflow import run_fixed_power
 
-    where = _place(scheduler, workers if workers is not None or scheduler else 1)
+    where = _place(scheduler, workers, default_workers=1)
     vehicle = load_vehicle(vehicle_file)
     with _stage_spinner() as on_stage:
         result, page = run_fixed_power(
@@ -364,10 +364,10 @@ WorkersOption = Annotated[
 ]
 
 
-def _place(scheduler: str | None, workers: int | None):
+def _place(scheduler: str | None, workers: int | None, default_workers: int | None = None):
     from evpowertrain.parallel import place
 
-    return place(scheduler, workers)
+    return place(scheduler, workers, default_workers)
 
 
 #: The --certify option of the commands that run a study.

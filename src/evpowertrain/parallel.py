@@ -99,27 +99,31 @@ class Place:
         return "this process" if n == 1 else f"a local cluster of {n} worker processes"
 
 
-def place(scheduler: str | None = None, workers: int | None = None) -> Place:
-    """The checked `Place` of the options `--scheduler` (default: `EVPT_SCHEDULER`, if set) and
-    `--workers`; both given is refused, as is a scheduler address that is not one."""
-    if scheduler is None:
+def place(
+    scheduler: str | None = None, workers: int | None = None, default_workers: int | None = None
+) -> Place:
+    """The checked `Place` of the options `--scheduler` and `--workers`: a scheduler given, or
+    else (no --workers either) the `EVPT_SCHEDULER` environment variable's, if set; else
+    `workers` processes (default `default_workers`; None: as many as the cores). Both options
+    given is refused, as is a scheduler address that is not one."""
+    field = "--scheduler"
+    if scheduler is None and workers is None:
         scheduler = os.environ.get(SCHEDULER_ENV) or None
         field = SCHEDULER_ENV
-    else:
-        field = "--scheduler"
     if workers is not None:
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise invalid("--workers", workers, "a whole number >= 1 (1: in this process)")
         if scheduler is not None:
             raise EvptError(
-                f"--workers = {workers} and {field} = {scheduler} do not go together: the "
+                f"--workers = {workers} and --scheduler = {scheduler} do not go together: the "
                 "cluster at the scheduler has its own workers"
             )
     if scheduler is not None:
         scheduler = scheduler.strip()
         if "://" not in scheduler and ":" not in scheduler:
             raise invalid(field, scheduler, "a Dask scheduler address, e.g. tcp://10.0.0.5:8786")
-    return Place(scheduler, workers)
+        return Place(scheduler, None)
+    return Place(None, workers if workers is not None else default_workers)
 
 
 def cores() -> int:
@@ -149,12 +153,14 @@ class Executor:
 
     @property
     def dashboard(self) -> str | None:
-        """The address of the cluster's dashboard, if it has one (bokeh installed)."""
-        if self.client is None:
-            return None
+        """The address of the cluster's dashboard, if its scheduler serves one (bokeh
+        installed where the scheduler runs)."""
+        if self.client is None or (self.place.scheduler is None and not _has_dashboard()):
+            return None  # (a local scheduler without bokeh serves no dashboard)
         with contextlib.suppress(Exception):
-            link = self.client.dashboard_link
-            return str(link) if link else None
+            services = self.client.scheduler_info().get("services", {})
+            if "dashboard" in services:
+                return str(self.client.dashboard_link)
         return None
 
     def share(self, value: Any) -> Any:
@@ -362,7 +368,7 @@ def open_executor(
                 n_workers=workers,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=":0" if _has_dashboard() else None,
+                dashboard_address=":0",  # a free port: no clash with another cluster
                 worker_dashboard_address=None,
                 silence_logs=logging.ERROR,
             )
