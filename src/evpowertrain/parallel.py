@@ -45,6 +45,7 @@ SCHEDULER_ENV = "EVPT_SCHEDULER"  # a scheduler address, as --scheduler
 ENGINE_THREADS_ENV = "EVPT_ENGINE_THREADS"  # engine threads per task on a cluster's worker
 CONNECT_TIMEOUT_S = 10.0  # to reach a scheduler
 POLL_S = 0.02  # between looks at a cluster's finished tasks and messages
+PING_S = 5.0  # with no task finished for this long, check the scheduler still answers
 
 
 class SchedulerGone(EvptError):
@@ -110,9 +111,12 @@ def place(
     if scheduler is None and workers is None:
         scheduler = os.environ.get(SCHEDULER_ENV) or None
         field = SCHEDULER_ENV
+    for name, value in (("--workers", workers), ("default workers", default_workers)):
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, int) or value < 1
+        ):
+            raise invalid(name, value, "a whole number >= 1 (1: in this process)")
     if workers is not None:
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise invalid("--workers", workers, "a whole number >= 1 (1: in this process)")
         if scheduler is not None:
             raise EvptError(
                 f"--workers = {workers} and --scheduler = {scheduler} do not go together: the "
@@ -220,11 +224,18 @@ class Executor:
         with _scheduler_errors(self.place):
             first = [submit(i, it) for i, it in itertools.islice(pending, window)]
             done = as_completed(first, loop=self.client.loop)
+            heard = time.monotonic()
             while not done.is_empty():
                 self._deliver()
                 if not done.has_ready():
                     time.sleep(POLL_S)
+                    if time.monotonic() - heard > PING_S:  # a hung scheduler: not for ever
+                        self.client.sync(
+                            self.client.scheduler.identity, callback_timeout=CONNECT_TIMEOUT_S
+                        )
+                        heard = time.monotonic()
                     continue
+                heard = time.monotonic()
                 for future in done.next_batch(block=False):
                     i = index_of.pop(future.key)
                     if future.status == "error":
@@ -293,13 +304,14 @@ def _scheduler_errors(where: Place) -> Iterator[None]:
     """A scheduler that cannot be reached or goes away as one line (`SchedulerGone`)."""
     from concurrent.futures import CancelledError
 
+    from distributed.client import ClosedClientError
     from distributed.comm.core import CommClosedError
 
     try:
         yield
     except EvptError:
         raise
-    except (CommClosedError, CancelledError, OSError, TimeoutError) as exc:
+    except (CommClosedError, ClosedClientError, CancelledError, OSError, TimeoutError) as exc:
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise SchedulerGone(
             f"{where.label}: the Dask scheduler went away or cannot be reached ({reason}); "
@@ -378,6 +390,11 @@ def open_executor(
             client = Client(where.scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
             threads = 1
     executor = Executor(where, client, _slots(client, where), threads)
+    # A scheduler gone is our one line; distributed's own log of it (reconnect attempts, the
+    # tracebacks of the futures it cancels) would follow it on stderr.
+    quiet = logging.getLogger("distributed.client")
+    level = quiet.level
+    quiet.setLevel(logging.CRITICAL)
     try:
         with _scheduler_errors(where):
             client.register_plugin(_plugin(setup), name=_EngineSetup.name)
@@ -389,6 +406,7 @@ def open_executor(
         if cluster is not None:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=10)
+        quiet.setLevel(level)
 
 
 def _plugin(setup: Callable[[], Any] | None):

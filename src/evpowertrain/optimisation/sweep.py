@@ -333,6 +333,7 @@ def sweep_in_chunks(
     result is the same whatever the executor, chunk size and the order chunks finish in."""
     total = grid_size(axes)
     plan = chunks(total, chunk_size)
+    chunks(total, batch_size)  # (checks batch_size)
     finished = dict(finished or {})
     merged = FrontMerger(problem.n_var, problem.n_obj)
     done = 0
