@@ -398,10 +398,10 @@ def test_the_fingerprint_follows_the_libraries_and_the_cycles_roles(study, monke
     assert fingerprint(study, case, "IWM-SA") != base
 
 
-def test_a_run_resumed_in_two_processes_resumes_from_the_checkpoints_checked(tmp_path):
-    """With the cases on a local cluster of two workers, each worker resumes from the checkpoints the parent
-    read and checked (sent to it), not from the files read again: the fronts are the
-    uninterrupted run's."""
+def test_a_run_resumed_on_a_local_cluster_resumes_from_the_checkpoints_checked(tmp_path):
+    """With the cases on a local cluster of two workers, each worker resumes from the
+    checkpoints the client read and checked (sent to it), not from the files read again: the
+    fronts are the uninterrupted run's."""
     text = TINY + '[[cases]]\nname = "unladen"\n[[cases]]\nname = "laden"\npayload_kg = 300.0\n'
     study = load_study(tiny_study(tmp_path, study_text=text))
     whole_fronts, whole_history, _ = run_optimisations(study, tmp_path / "whole")

@@ -116,12 +116,11 @@ def place(
             isinstance(value, bool) or not isinstance(value, int) or value < 1
         ):
             raise invalid(name, value, "a whole number >= 1 (1: in this process)")
-    if workers is not None:
-        if scheduler is not None:
-            raise EvptError(
-                f"--workers = {workers} and --scheduler = {scheduler} do not go together: the "
-                "cluster at the scheduler has its own workers"
-            )
+    if workers is not None and scheduler is not None:
+        raise EvptError(
+            f"--workers = {workers} and --scheduler = {scheduler} do not go together: the "
+            "cluster at the scheduler has its own workers"
+        )
     if scheduler is not None:
         scheduler = scheduler.strip()
         if "://" not in scheduler and ":" not in scheduler:
