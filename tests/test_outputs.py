@@ -131,7 +131,9 @@ def test_sigkill_while_writing_leaves_every_output_old_or_new_whole(finished, tm
 
 def test_a_full_disk_during_sweep_is_one_line_naming_the_file(finished, tmp_path):
     """`evpt sweep` under a file-size limit (the write gets EFBIG): status 2, one line naming
-    sweep_front.csv and the cause, the earlier sweep_front.csv unchanged, no temporary left."""
+    the file it could not write (the first too big: the manifest, the journal of finished
+    chunks or sweep_front.csv) and the cause, the earlier sweep_front.csv unchanged, no
+    temporary left."""
     study, out = finished / "tiny.toml", tmp_path / "sweep"
     args = ["sweep", str(study), "--topology", "IWM-SA", "--out", str(out)]
     assert run([*args, "--points", "3"]) == 0
@@ -145,14 +147,13 @@ def test_a_full_disk_during_sweep_is_one_line_naming_the_file(finished, tmp_path
     proc = _evpt(*args, "--points", 4, preexec_fn=limit)
     err = proc.communicate(timeout=120)[1]
     assert proc.returncode == 2
-    assert err == f"error: cannot write {out}/sweep_front.csv: File too large\n"
+    named = r"(sweep_front\.csv|evpt-manifest\.json|checkpoints/sweep__\S+/\S+)"
+    assert re.fullmatch(f"error: cannot write {re.escape(str(out))}/{named}: File too large\n", err)
     assert (out / "sweep_front.csv").read_bytes() == before
-    assert sorted(p.name for p in out.iterdir()) == [
-        files.LOCK_FILE,
-        MANIFEST_FILE,
-        "sweep_front.csv",
-        "sweep_study.json",
-    ]
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [files.LOCK_FILE, MANIFEST_FILE, "checkpoints", "sweep_front.csv", "sweep_study.json"]
+    )
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
 
 
 def test_a_second_run_into_a_folder_in_use_is_refused(finished, tmp_path, capsys):
