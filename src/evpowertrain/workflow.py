@@ -530,12 +530,14 @@ def plan_sweep(
     chosen = study.case(case) if case else study.cases[0]
     points, resolution = study.sweep.grid_for(topo, points, resolution)
     space = study.space(topo)
-    designs = grid_size(grid_axes(space, points, resolution, limit=None))
+    axes = grid_axes(space, points, resolution, limit=None)
+    designs = grid_size(axes)
     if where.scheduler is None and designs > MAX_GRID:
         rate = engine_rate(study, chosen, topo)
+        shape = " x ".join(f"{n} {len(a)}" for n, a in zip(space.names, axes, strict=True))
         raise EvptError(
-            f"grid size = {designs:,} is not allowed on this machine: at most {MAX_GRID:,} "
-            f"designs without --scheduler (this one would take about "
+            f"grid size = {designs:,} ({topo}: {shape}) is not allowed on this machine: at "
+            f"most {MAX_GRID:,} designs without --scheduler (this one would take about "
             f"{_duration(designs / rate)} at the {rate:,.0f} designs/s measured here); use "
             "fewer points or a coarser resolution, or run it on a Dask cluster (--scheduler)"
         )
