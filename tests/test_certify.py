@@ -171,3 +171,38 @@ def test_within_band_and_the_extrapolated_error():
     assert _extrapolated([np.nan, 0.04, 0.02]) == pytest.approx(0.02)  # r = 1/2
     assert np.isnan(_extrapolated([np.nan, 0.02, 0.04]))  # not shrinking
     assert np.isnan(_extrapolated([np.nan, 0.02]))
+
+
+def test_the_study_command_certifies_every_case_and_topology(tmp_path, capsys, monkeypatch):
+    """`evpt optimise STUDY --certify`: sweep_check.csv has a row per case, topology and level
+    (the refinement sequence), sweep_front.csv the finest fronts, and the report shows them."""
+    from forgery import tiny_study
+
+    from evpowertrain.cli import run
+    from evpowertrain.optimisation import certify as certify_module
+
+    monkeypatch.setattr(certify_module, "LEVELS_BY_TOPOLOGY", {"SM-SA": 2, "IWM-SA": 3})
+    monkeypatch.setattr(
+        certify_module,
+        "START_POINTS_BY_TOPOLOGY",
+        {"SM-SA": {"front_kw": 4, "front_ratio": 4, "battery_kwh": 4}, "IWM-SA": {}},
+    )
+    monkeypatch.setattr(certify_module, "START_POINTS", {"front_kw": 5, "battery_kwh": 5})
+    study = tiny_study(tmp_path)
+    out = tmp_path / "out"
+    status = run(["optimise", str(study), "--out", str(out), "--certify", "--workers", "1"])
+    _, err = capsys.readouterr()
+    assert status == 0, err
+    check = pd.read_csv(out / "sweep_check.csv")
+    assert list(zip(check["topology"], check["level"], strict=True)) == [
+        ("SM-SA", 0),
+        ("SM-SA", 1),
+        ("IWM-SA", 0),
+        ("IWM-SA", 1),
+        ("IWM-SA", 2),
+    ]
+    assert check.groupby("topology")["finest"].sum().to_dict() == {"IWM-SA": 1, "SM-SA": 1}
+    front = pd.read_csv(out / "sweep_front.csv")
+    assert set(front["topology"]) == {"SM-SA", "IWM-SA"}
+    report = (out / "report.md").read_text()
+    assert "| case | topology | level | method |" in report
