@@ -202,7 +202,8 @@ def test_the_study_command_certifies_every_case_and_topology(tmp_path, capsys, m
         ("IWM-SA", 2),
     ]
     assert check.groupby("topology")["finest"].sum().to_dict() == {"IWM-SA": 1, "SM-SA": 1}
-    front = pd.read_csv(out / "sweep_front.csv")
+    front = pd.read_parquet(out / "certify_front.parquet")
     assert set(front["topology"]) == {"SM-SA", "IWM-SA"}
+    assert not (out / "sweep_front.csv").exists()  # the study has no [sweep]
     report = (out / "report.md").read_text()
     assert "| case | topology | level | method |" in report

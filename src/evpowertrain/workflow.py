@@ -174,9 +174,11 @@ def _study_outputs(study: Study, certify: bool = False) -> list[str]:
         EXPLORER_FILE,
         *(f"{o.name}.csv" for o in study.optima),
     ]
-    if study.sweep.topologies or certify:
+    if study.sweep.topologies:
         names += [results.SWEEP_PARETO_FILE, results.SWEEP_CHECK_FILE]
-    return names
+    if certify:
+        names += [results.SWEEP_CHECK_FILE, CERTIFY_FRONT_FILE]
+    return list(dict.fromkeys(names))
 
 
 def _run_locked(
@@ -197,21 +199,8 @@ def _run_locked(
     fronts, history, infeasible = run_optimisations(
         study, out, resume=resume, on_generation=on_generation, executor=executor
     )
-    check = sweep_fronts = None
-    swept = study.sweep.topologies
-    if certify:
-        from evpowertrain.optimisation.certify import certify as certify_fronts
-
-        swept = study.topologies
-        sweep_fronts, check = certify_fronts(
-            study,
-            fronts,
-            executor,
-            on_progress=(lambda label, level, d, t: on_stage(f"{label} level {level}: {d:,}/{t:,}"))
-            if on_stage
-            else None,
-        )
-    elif study.sweep.topologies:
+    check = sweep_fronts = certified = None
+    if study.sweep.topologies:
         if on_stage:
             on_stage("dense reference sweeps")
         sweep_fronts, check = sweep_check(
@@ -222,6 +211,19 @@ def _run_locked(
             else None,
             executor=executor,
         )
+    if certify:
+        from evpowertrain.optimisation.certify import certify as certify_fronts
+
+        # The certification's rows replace the study's [sweep] check in sweep_check.csv; its
+        # finest fronts (hundreds of thousands of designs) go to a Parquet file of their own.
+        certified, check = certify_fronts(
+            study,
+            fronts,
+            executor,
+            on_progress=(lambda label, level, d, t: on_stage(f"{label} level {level}: {d:,}/{t:,}"))
+            if on_stage
+            else None,
+        )
     if on_stage:
         on_stage("report and figures")
     files = [
@@ -229,15 +231,18 @@ def _run_locked(
         atomic.write_csv(out / results.HISTORY_FILE, history, float_format="%.10g"),
         atomic.write_text(out / results.STUDY_FILE, study.model_dump_json(indent=2)),
     ]
-    if sweep_fronts is not None and check is not None:
-        files += [
-            atomic.write_csv(out / results.SWEEP_PARETO_FILE, sweep_fronts, float_format="%.10g"),
-            atomic.write_csv(out / results.SWEEP_CHECK_FILE, check, float_format="%.6g"),
-        ]
+    if sweep_fronts is not None:
+        files.append(
+            atomic.write_csv(out / results.SWEEP_PARETO_FILE, sweep_fronts, float_format="%.10g")
+        )
+    if check is not None:
+        files.append(atomic.write_csv(out / results.SWEEP_CHECK_FILE, check, float_format="%.6g"))
+    if certified is not None:
+        files.append(atomic.write_bytes(out / CERTIFY_FRONT_FILE, _parquet(certified)))
     atomic.write_text(out / results.NO_FEASIBLE_FILE, json.dumps(infeasible, indent=2))
     folder.record_problems("fronts", problem_fingerprints(study, study.topologies))
     if sweep_fronts is not None:
-        folder.record_problems("sweep", problem_fingerprints(study, swept))
+        folder.record_problems("sweep", problem_fingerprints(study, study.sweep.topologies))
     seconds = time.perf_counter() - start
     files += write_report(
         out,
@@ -257,6 +262,21 @@ def _run_locked(
     result = StudyResult(out, fronts, history, files, infeasible=infeasible)
     result.seconds = time.perf_counter() - start
     return result
+
+
+#: The finest fronts of `--certify`, every case and topology (fronts.csv's columns).
+CERTIFY_FRONT_FILE = "certify_front.parquet"
+
+
+def _parquet(table: pd.DataFrame) -> bytes:
+    import io
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    buffer = io.BytesIO()
+    pq.write_table(pa.Table.from_pandas(table, preserve_index=False), buffer, compression="zstd")
+    return buffer.getvalue()
 
 
 def problem_fingerprints(
