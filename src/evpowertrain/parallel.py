@@ -220,11 +220,12 @@ class Executor:
             index_of[future.key] = i
             return future
 
+        failed = None  # a task's own error, raised outside the scheduler's error handling
         with _scheduler_errors(self.place):
             first = [submit(i, it) for i, it in itertools.islice(pending, window)]
             done = as_completed(first, loop=self.client.loop)
             heard = time.monotonic()
-            while not done.is_empty():
+            while failed is None and not done.is_empty():
                 self._deliver()
                 if not done.has_ready():
                     time.sleep(POLL_S)
@@ -238,7 +239,8 @@ class Executor:
                 for future in done.next_batch(block=False):
                     i = index_of.pop(future.key)
                     if future.status == "error":
-                        _raise_remote(future)
+                        failed = future.exception()
+                        break
                     value = future.result()
                     future.release()
                     nxt = next(pending, None)
@@ -247,6 +249,8 @@ class Executor:
                     self._deliver()
                     yield i, value
             self._deliver()
+        if failed is not None:
+            _raise_remote(failed)
 
     def channel(self, handler: Callable[..., None]) -> Channel | _DirectChannel:
         """A channel for tasks to send messages to `handler` here (progress, checkpoints):
@@ -282,12 +286,11 @@ class Executor:
         self._shared.clear()
 
 
-def _raise_remote(future) -> None:
+def _raise_remote(exc: BaseException) -> None:
     """Raise a failed task's error here: our own one-line errors as they are, a task that kept
     killing its workers as one line, anything else (a bug) with its traceback."""
     from distributed.scheduler import KilledWorker
 
-    exc = future.exception()
     if isinstance(exc, EvptError):
         raise exc.with_traceback(None) from None
     if isinstance(exc, KilledWorker):

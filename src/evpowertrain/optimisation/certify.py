@@ -430,7 +430,7 @@ def certify(
             method = "uniform" if finest_size <= uniform_limit else "refined"
             mine = fronts[(fronts["case"] == case.name) & (fronts["topology"] == topo)]
             f_front = objective_matrix(study, mine) if len(mine) else np.zeros((0, problem.n_obj))
-            lo, hi = (ideal, nadir) if ideal is not None else _scale(f_front)
+            lo, hi = (ideal, nadir) if ideal is not None and nadir is not None else _scale(f_front)
             width = None if band <= 0 else band * (hi - lo)
             label = f"{case.name} {topo}"
             progress = None
