@@ -37,7 +37,7 @@ _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
 _TEMPORARY = re.compile(r"^\..+\.[0-9a-f]{8}\.tmp$")
 #: The output folder a command has claimed in this context (`guarded_writes`): its absolute
 #: path and the guard each write under it passes first (`folders.Claim.admit`).
-_CLAIMED: contextvars.ContextVar[tuple[str, Callable[[Path], None]] | None] = (
+_CLAIMED: contextvars.ContextVar[tuple[tuple[str, ...], Callable[[Path], None]] | None] = (
     contextvars.ContextVar("evpowertrain_claimed_folder", default=None)
 )
 
@@ -52,7 +52,17 @@ def guarded_writes(folder: str | Path, guard: Callable[[Path], None]) -> Iterato
     """While the block runs, every file written here (any of this module's writers) first
     passes `guard(target)`, which raises to refuse it; `folder_lock` of `folder`, which the
     caller holds, passes at once (a claimed folder's own steps lock it again)."""
-    token = _CLAIMED.set((os.path.abspath(folder), guard))
+    outer = _CLAIMED.get()
+    root = os.path.abspath(folder)
+    if outer is None:
+        token = _CLAIMED.set(((root,), guard))
+    else:  # a folder claimed inside another's claim (a sweep's store): both guards hold
+
+        def both(target: Path) -> None:
+            guard(target)
+            outer[1](target)
+
+        token = _CLAIMED.set(((root, *outer[0]), both))
     try:
         yield
     finally:
@@ -257,7 +267,7 @@ def folder_lock(folder: str | Path, command: str = "evpt") -> Iterator[Path]:
     folder = Path(folder)
     path = folder / LOCK_FILE
     claimed = _CLAIMED.get()
-    if claimed is not None and claimed[0] == os.path.abspath(folder):
+    if claimed is not None and os.path.abspath(folder) in claimed[0]:
         yield path  # the command that claimed the folder holds its lock already
         return
     try:

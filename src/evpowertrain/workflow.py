@@ -729,7 +729,7 @@ def _sweep_claimed(
     journal = sweep_store.SweepJournal(
         plan.out / CHECKPOINT_FOLDER / f"sweep__{checkpoint_path(Path(), case, topo).stem}",
         ident,
-        _admitting(folder),
+        folder.admit,  # (its appends pass no writer of `files`, so it is admitted here)
     )
     finished = journal.open(resume, on_notice)
     sinks: list = [journal]
@@ -741,7 +741,6 @@ def _sweep_claimed(
             space.names,
             [(METRICS[o].column(study.range_cycle), METRICS[o].maximise) for o in study.objectives],
             problem.constraint_labels,
-            _admitting(stored),
         )
         in_store = store.open(resume and stored.resumed)
         finished = {i: c for i, c in finished.items() if i in in_store}
@@ -808,18 +807,6 @@ def _sweep_claimed(
                     hv["hv_front"], hv["hv_reference"], hv["difference"]
                 )
     return SweepOutcome(path, front, result, no_feasible, comparison)
-
-
-def _admitting(folder: Claim) -> Callable[[Path], None]:
-    """For a journal or store in `folder`: record each file in its manifest before it is
-    written (the claim admits only files it expects)."""
-
-    def admit(path: Path) -> None:
-        rel = folder.relative(path)
-        if rel is not None and rel not in folder.expected:
-            folder.expect([rel])
-
-    return admit
 
 
 def _same_study(folder: Claim, study: Study) -> None:

@@ -1,11 +1,11 @@
 """A sweep's files beside its front: the journal of finished chunks (for `--resume`) and the
 store of every evaluated design (Parquet, for `--store DIR`).
 
-- `SweepJournal`: in the output folder, `checkpoints/sweep__<case>__<topology>/`: one file a
-  finished chunk (`chunk-000012.npz`: its front, counts and closest infeasible design) and
-  `journal.json`, which names the sweep's inputs (`identity`: the problem's fingerprint, the
-  grid, the chunk size) and each finished chunk's SHA-256. A resume reads only chunks whose
-  file matches its checksum, and refuses a journal of other inputs.
+- `SweepJournal`: in the output folder, `checkpoints/sweep__<case>__<topology>/journal.jsonl`:
+  a first line naming the sweep's inputs (`identity`: the problem's fingerprint, the grid, the
+  chunk size), then a line a finished chunk (its index, SHA-256 and result: its front, counts
+  and closest infeasible design). A resume takes only lines that match their checksum, and
+  refuses a journal of other inputs.
 - `SweepStore`: in its own folder, `part-000012.parquet` a chunk (every design's variables,
   objectives as the user reads them, constraint values and feasibility) and `store.json` (the
   identity, the columns, each part's rows and SHA-256, and whether the grid is complete).
@@ -16,10 +16,12 @@ need no shared file system.
 
 from __future__ import annotations
 
+import base64
+import binascii
 import hashlib
 import io
 import json
-import re
+import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -31,9 +33,9 @@ from evpowertrain.optimisation.sweep import ChunkResult
 
 JOURNAL_FORMAT = "evpowertrain.sweep_journal/1"
 STORE_FORMAT = "evpowertrain.sweep_store/1"
-JOURNAL_FILE = "journal.json"
+JOURNAL_FILE = "journal.jsonl"
 STORE_FILE = "store.json"
-_CHUNK = re.compile(r"chunk-(\d{6,})\.npz")
+SAVE_EVERY = 20  # parts between the store's manifests (and at the end)
 
 
 def axes_digest(axes: Sequence[np.ndarray]) -> str:
@@ -68,83 +70,93 @@ def _differences(mine: dict, theirs: dict) -> str:
 
 
 class SweepJournal:
-    """The finished chunks of one sweep, in `folder` (see the module's docstring). `admit`
-    is called with each file's path before it is written (the output folder's claim)."""
+    """The finished chunks of one sweep, in `folder/journal.jsonl` (see the module's
+    docstring): a first line naming the sweep's inputs, then one line a finished chunk (its
+    index, its SHA-256 and its result as a base64 `.npz`), appended and flushed as each chunk
+    finishes, so that the journal's cost does not grow with the chunks done. `admit` checks
+    the file before the first write (the output folder's claim)."""
 
     def __init__(self, folder: Path, ident: dict, admit: Callable[[Path], None] | None = None):
         self.folder = folder
         self.identity = ident
         self.admit = admit or (lambda path: None)
-        self.checksums: dict[int, str] = {}
+        self.path = folder / JOURNAL_FILE
 
     def open(self, resume: bool, on_notice: Callable[[str], None]) -> dict[int, ChunkResult]:
         """The chunks finished already (by index) when resuming, checked; else none, and an
-        earlier journal's chunks are forgotten. A journal of other inputs refuses to resume."""
-        path = self.folder / JOURNAL_FILE
-        if not resume or not path.is_file():
-            if resume:
-                on_notice(f"{self.folder}: no sweep to resume, starting from the first chunk")
-            self.checksums = {}
-            return {}
+        earlier journal is started afresh. A journal of other inputs refuses to resume."""
+        finished: dict[int, ChunkResult] = {}
+        if resume and self.path.is_file() and not self.path.is_symlink():
+            finished = self._read(on_notice)
+        elif resume:
+            on_notice(f"{self.folder}: no sweep to resume, starting from the first chunk")
+        header = {"format": JOURNAL_FORMAT, "identity": self.identity}
+        lines = [json.dumps(header)] + [self._line(c) for _, c in sorted(finished.items())]
+        self.admit(self.path)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        files.write_text(self.path, "\n".join(lines) + "\n")  # only the sound lines kept
+        return finished
+
+    def _read(self, on_notice: Callable[[str], None]) -> dict[int, ChunkResult]:
         try:
-            data = json.loads(path.read_text())
-            if data.get("format") != JOURNAL_FORMAT:
-                raise ValueError(f"format {data.get('format')!r}")
-            theirs, recorded = data["identity"], data["chunks"]
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise EvptError(f"{path}: not a sweep journal evpowertrain wrote ({exc})") from None
+            with self.path.open(encoding="utf-8") as lines:
+                header = json.loads(next(lines))
+                if header.get("format") != JOURNAL_FORMAT:
+                    raise ValueError(f"format {header.get('format')!r}")
+                theirs = header["identity"]
+                body = list(lines)
+        except (OSError, ValueError, KeyError, TypeError, StopIteration) as exc:
+            raise EvptError(
+                f"{self.path}: not a sweep journal evpowertrain wrote ({exc})"
+            ) from None
         if theirs != self.identity:
             raise EvptError(
-                f"{path}: the sweep there was of other inputs "
+                f"{self.path}: the sweep there was of other inputs "
                 f"({_differences(self.identity, theirs)} changed); it cannot be resumed: run "
                 "without --resume to start again"
             )
         finished: dict[int, ChunkResult] = {}
         damaged = 0
-        for key, checksum in recorded.items():
-            index = int(key)
-            chunk = self._read(index)
-            if chunk is None or chunk.checksum() != checksum or chunk.index != index:
-                damaged += 1
+        for text in body:
+            chunk = _chunk_from_line(text)
+            if chunk is None:
+                damaged += 1  # (a line a kill cut short, or one changed by hand)
                 continue
-            finished[index] = chunk
-            self.checksums[index] = checksum
+            finished[chunk.index] = chunk
         if damaged:
-            on_notice(
-                f"{self.folder}: {damaged} finished chunk(s) damaged or missing: evaluated again"
-            )
+            on_notice(f"{self.path}: {damaged} damaged line(s) left out: those chunks run again")
         return finished
 
-    def _read(self, index: int) -> ChunkResult | None:
-        path = self.folder / f"chunk-{index:06d}.npz"
-        if not path.is_file() or path.is_symlink():
-            return None
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                return ChunkResult.from_arrays({k: data[k] for k in data.files})
-        except (OSError, ValueError, KeyError):
-            return None
-
-    def add(self, chunk: ChunkResult) -> None:
-        """Record a finished chunk: its file, then the journal naming it."""
+    @staticmethod
+    def _line(chunk: ChunkResult) -> str:
         buffer = io.BytesIO()
         np.savez(buffer, **chunk.arrays())  # type: ignore[arg-type]
-        path = self.folder / f"chunk-{chunk.index:06d}.npz"
-        self.admit(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        files.write_bytes(path, buffer.getvalue())
-        self.checksums[chunk.index] = chunk.checksum()
-        self._save()
+        data = base64.b64encode(buffer.getvalue()).decode("ascii")
+        return json.dumps({"chunk": chunk.index, "sha256": chunk.checksum(), "npz": data})
 
-    def _save(self) -> None:
-        path = self.folder / JOURNAL_FILE
-        self.admit(path)
-        data = {
-            "format": JOURNAL_FORMAT,
-            "identity": self.identity,
-            "chunks": {str(i): c for i, c in sorted(self.checksums.items())},
-        }
-        files.write_text(path, json.dumps(data, indent=1))
+    def add(self, chunk: ChunkResult) -> None:
+        """Record a finished chunk: one line appended and flushed to the disk."""
+        try:
+            with self.path.open("a", encoding="utf-8") as journal:
+                journal.write(self._line(chunk) + "\n")
+                journal.flush()
+                os.fsync(journal.fileno())
+        except OSError as exc:  # a full disk: one line naming the file
+            raise files.write_error(self.path, exc) from None
+
+
+def _chunk_from_line(text: str) -> ChunkResult | None:
+    """A journal line's chunk if it is whole and matches its checksum, else None."""
+    try:
+        entry = json.loads(text)
+        raw = base64.b64decode(entry["npz"], validate=True)
+        with np.load(io.BytesIO(raw), allow_pickle=False) as data:
+            chunk = ChunkResult.from_arrays({k: data[k] for k in data.files})
+    except (ValueError, KeyError, TypeError, OSError, binascii.Error):
+        return None
+    if chunk.index != entry.get("chunk") or chunk.checksum() != entry.get("sha256"):
+        return None
+    return chunk
 
 
 class SweepStore:
@@ -227,7 +239,8 @@ class SweepStore:
             "first_row": int(chunk.start),
             "sha256": hashlib.sha256(data).hexdigest(),
         }
-        self.save(complete=False)
+        if len(self.parts) % SAVE_EVERY == 0:  # (a kill loses at most these parts' records)
+            self.save(complete=False)
 
     def save(self, complete: bool) -> None:
         path = self.folder / STORE_FILE
