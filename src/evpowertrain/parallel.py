@@ -45,6 +45,8 @@ SCHEDULER_ENV = "EVPT_SCHEDULER"  # a scheduler address, as --scheduler
 ENGINE_THREADS_ENV = "EVPT_ENGINE_THREADS"  # engine threads per task on a cluster's worker
 CONNECT_TIMEOUT_S = 10.0  # to reach a scheduler
 POLL_S = 0.02  # between looks at a cluster's finished tasks and messages
+WORKER_WAIT_S = 120.0  # for a cluster's first worker to join
+SLOTS_EVERY_S = 2.0  # between looks at a cluster's workers (they may join or leave)
 PING_S = 5.0  # with no task finished for this long, check the scheduler still answers
 
 
@@ -144,7 +146,7 @@ class Executor:
     def __init__(self, where: Place, client: Any = None, slots: int = 1, threads: int = 1):
         self.place = where
         self.client = client
-        self.slots = slots  # tasks that run at once
+        self._slots, self._slots_at = slots, time.monotonic()  # tasks that run at once
         self.threads = threads  # engine threads of each task on a local cluster's worker
         self._shared: list[Any] = []
         self._handlers: dict[str, Callable[..., None]] = {}
@@ -153,6 +155,14 @@ class Executor:
     @property
     def distributed(self) -> bool:
         return self.client is not None
+
+    @property
+    def slots(self) -> int:
+        """The tasks the cluster runs at once (its workers' threads, looked at again every
+        `SLOTS_EVERY_S`: workers may join a cluster or leave it during a job); 1 here."""
+        if self.client is not None and time.monotonic() - self._slots_at > SLOTS_EVERY_S:
+            self._slots, self._slots_at = _slots(self.client, self.place), time.monotonic()
+        return self._slots
 
     @property
     def dashboard(self) -> str | None:
@@ -190,7 +200,10 @@ class Executor:
             for i, item in enumerate(items):
                 yield i, task(*item, *shared)
             return
-        yield from self._imap_dask(task, items, shared, window or 4 * self.slots)
+        try:
+            yield from self._imap_dask(task, items, shared, window)
+        except _HandlerError as wrapped:  # a handler's own error, as it is
+            raise wrapped.error from None
 
     def map(self, task: Callable[..., Any], items: Sequence[tuple], *shared: Any) -> list[Any]:
         """`task(*item, *shared)` for every item, the results in the items' order."""
@@ -221,8 +234,12 @@ class Executor:
             return future
 
         failed = None  # a task's own error, raised outside the scheduler's error handling
+
+        def room() -> int:  # tasks to hand out now: `window`, or 4 a slot as workers come
+            return (window or 4 * self.slots) - len(index_of)
+
         with _scheduler_errors(self.place):
-            first = [submit(i, it) for i, it in itertools.islice(pending, window)]
+            first = [submit(i, it) for i, it in itertools.islice(pending, room())]
             done = as_completed(first, loop=self.client.loop)
             heard = time.monotonic()
             while failed is None and not done.is_empty():
@@ -243,8 +260,7 @@ class Executor:
                         break
                     value = future.result()
                     future.release()
-                    nxt = next(pending, None)
-                    if nxt is not None:
+                    for nxt in itertools.islice(pending, max(room(), 0)):
                         done.add(submit(*nxt))
                     self._deliver()
                     yield i, value
@@ -273,17 +289,38 @@ class Executor:
             except queue.Empty:
                 return
             _, item = event
-            self._handlers[topic](*item)
+            try:
+                self._handlers[topic](*item)
+            except BaseException as exc:  # not taken for the scheduler's (an OSError, say)
+                raise _HandlerError(exc) from exc
 
     def close(self) -> None:
         for topic in self._handlers:
             with contextlib.suppress(Exception):
                 self.client.unsubscribe_topic(topic)
+                # the scheduler keeps a topic's last events (checkpoints, ~100 kB each)
+                self.client.run_on_scheduler(_forget_topic, topic)
         self._handlers.clear()
         for future in self._shared:
             with contextlib.suppress(Exception):
                 future.release()
         self._shared.clear()
+
+
+class _HandlerError(Exception):
+    """A channel handler's error, carried past the scheduler's error handling."""
+
+    def __init__(self, error: BaseException):
+        super().__init__(str(error))
+        self.error = error
+
+
+def _forget_topic(topic: str, dask_scheduler=None) -> None:
+    """On the scheduler: drop the events kept of `topic` (distributed's broker, not a public
+    API: a version without it keeps them, which costs memory, nothing else)."""
+    broker = getattr(dask_scheduler, "_broker", None)
+    if broker is not None:
+        broker.truncate(topic)
 
 
 def _raise_remote(exc: BaseException) -> None:
@@ -373,25 +410,7 @@ def open_executor(
             return
     from distributed import Client
 
-    cluster = None
-    with _scheduler_errors(where):
-        if where.scheduler is None:
-            from distributed import LocalCluster
-
-            cluster = LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":0",  # a free port: no clash with another cluster
-                worker_dashboard_address=None,
-                silence_logs=logging.ERROR,
-            )
-            client = Client(cluster, set_as_default=False)
-            threads = max(1, cores() // workers)
-        else:
-            client = Client(where.scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
-            threads = 1
-    executor = Executor(where, client, _slots(client, where), threads)
+    cluster = client = executor = None
     # A scheduler gone is our one line; distributed's own log of it (reconnect attempts, the
     # tracebacks of the futures it cancels) would follow it on stderr.
     quiet = logging.getLogger("distributed.client")
@@ -399,16 +418,48 @@ def open_executor(
     quiet.setLevel(logging.CRITICAL)
     try:
         with _scheduler_errors(where):
+            if where.scheduler is None:
+                from distributed import LocalCluster
+
+                cluster = LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",  # a free port: no clash with another cluster
+                    worker_dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
+                client = Client(cluster, set_as_default=False)
+                threads = max(1, cores() // workers)
+            else:
+                client = Client(where.scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+                threads = 1
+            _wait_for_a_worker(client, where)
+            executor = Executor(where, client, _slots(client, where), threads)
             client.register_plugin(_plugin(setup), name=_EngineSetup.name)
         yield executor
     finally:
-        executor.close()
-        with contextlib.suppress(Exception):
-            client.close(timeout=5)
+        if executor is not None:
+            executor.close()
+        if client is not None:
+            with contextlib.suppress(Exception):
+                client.close(timeout=5)
         if cluster is not None:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=10)
         quiet.setLevel(level)
+
+
+def _wait_for_a_worker(client, where: Place) -> None:
+    """Wait (at most `WORKER_WAIT_S`) for the cluster to have a worker: a cluster whose
+    workers are still starting (a batch system's jobs) is not taken for a cluster of none."""
+    try:
+        client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+    except TimeoutError:
+        raise SchedulerGone(
+            f"{where.label}: no worker joined within {WORKER_WAIT_S:.0f} s; start workers "
+            "(dask worker ADDRESS) or check that they reach the scheduler"
+        ) from None
 
 
 def _plugin(setup: Callable[[], Any] | None):

@@ -27,6 +27,8 @@ from evpowertrain.parallel import Executor
 MAX_GRID = 50_000_000  # designs a run on this machine accepts (about an hour on 2 cores)
 BATCH = 20_000  # rows evaluated at once
 CHUNK = 100_000  # rows of a task of a sweep in chunks (seconds of one core's work)
+MAX_AXIS = 10_000_000  # values of one variable (any grid: its axis is built whole)
+MAX_CLUSTER_GRID = 100_000_000_000  # designs of any grid (days on a 64-core cluster)
 
 
 @dataclass(frozen=True)
@@ -79,13 +81,21 @@ def grid_axes(
     for v in space.variables:
         step = float(resolution[v.name]) if v.name in resolution else None
         count = points_each if step is None else math.floor((v.upper - v.lower) / step) + 2
+        if count > MAX_AXIS:
+            raise invalid(
+                "grid size",
+                count,
+                f"at most {MAX_AXIS:,} values of one variable ({space.topology.name}: "
+                f"{v.name} alone has {count:,}); use fewer points or a coarser resolution",
+            )
         if limit is not None and count > limit:
             raise _too_large(count, space, f"{v.name} alone has {count:,} values", limit)
         axes.append(_axis(v.lower, v.upper, v.integer, step, count))
     size = grid_size(axes)
-    if limit is not None and size > limit:
+    ceiling = MAX_CLUSTER_GRID if limit is None else limit
+    if size > ceiling:
         shape = " x ".join(f"{n} {len(a)}" for n, a in zip(space.names, axes, strict=True))
-        raise _too_large(size, space, shape, limit)
+        raise _too_large(size, space, shape, ceiling)
     return axes
 
 
@@ -106,11 +116,16 @@ def _axis(lower: float, upper: float, integer: bool, step: float | None, count: 
 
 
 def _too_large(size: int, space: DesignSpace, detail: str, limit: int) -> EvptError:
+    where = (
+        "on any cluster"
+        if limit == MAX_CLUSTER_GRID
+        else "on this machine; or run it on a Dask cluster (--scheduler)"
+    )
     return invalid(
         "grid size",
         size,
-        f"at most {limit:,} designs on this machine ({space.topology.name}: {detail}); "
-        "use fewer points or a coarser resolution, or run it on a Dask cluster (--scheduler)",
+        f"at most {limit:,} designs ({space.topology.name}: {detail}); use fewer points or a "
+        f"coarser resolution {where}",
     )
 
 
@@ -190,12 +205,14 @@ class ChunkResult:
         return digest.hexdigest()
 
 
+def _check_rows(field: str, value: object) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise invalid(field, value, "a whole number >= 1")
+
+
 def chunks(total: int, chunk_size: int) -> list[tuple[int, int, int]]:
     """(index, start, stop) of the chunks of a grid of `total` designs, `chunk_size` each."""
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer):
-        raise invalid("chunk size", chunk_size, "a whole number >= 1")
-    if chunk_size < 1:
-        raise invalid("chunk size", chunk_size, "a whole number >= 1")
+    _check_rows("chunk size", chunk_size)
     starts = range(0, total, int(chunk_size))
     return [(i, s, min(s + int(chunk_size), total)) for i, s in enumerate(starts)]
 
@@ -294,7 +311,7 @@ def sweep(
     sweep in chunks on a cluster, resumable and stored, see `workflow.sweep_study`."""
     axes = grid_axes(problem.space, points, resolution)
     total = grid_size(axes)
-    chunks(total, batch_size)  # (checks batch_size)
+    _check_rows("batch_size", batch_size)
     done = [0]
 
     def step(designs: int) -> None:
@@ -333,7 +350,7 @@ def sweep_in_chunks(
     result is the same whatever the executor, chunk size and the order chunks finish in."""
     total = grid_size(axes)
     plan = chunks(total, chunk_size)
-    chunks(total, batch_size)  # (checks batch_size)
+    _check_rows("batch_size", batch_size)
     finished = dict(finished or {})
     merged = FrontMerger(problem.n_var, problem.n_obj)
     done = 0
