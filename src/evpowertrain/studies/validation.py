@@ -86,15 +86,23 @@ def simulate_fleet(
     whether the row looks like a label value (`fleet/epa.py`, rule 10). With an `executor` on
     a cluster, the configurations go in parts (`PARTS_PER_SLOT` a slot), the rows put
     together in the list's order: the same table."""
+    # read here, not by each worker from a path of this machine's
+    table = read_drivetrains(rules.drivetrain_table) if rules.drivetrain_facts else None
     if executor is not None and executor.distributed and len(cars) > 1:
         parts = min(len(cars), PARTS_PER_SLOT * executor.slots)
         bounds = np.linspace(0, len(cars), parts + 1).round().astype(int)
         jobs = [(cars.iloc[a:b],) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
-        tables = executor.map(simulate_fleet, jobs, parameters, rules)
+        tables = executor.map(_simulate_cars, jobs, parameters, rules, table)
         return pd.concat(tables, ignore_index=True)
+    return _simulate_cars(cars, parameters, rules, table)
+
+
+def _simulate_cars(
+    cars: pd.DataFrame, parameters: FleetParameters, rules: BuildRules, table
+) -> pd.DataFrame:
+    """`simulate_fleet`'s rows of `cars`, with the drivetrain `table` read already (a task)."""
     cycles = {test: load_cycle(name) for test, name in CYCLES.items()}
     base = load_vehicle()  # the cells, gearbox and settings every car shares: read once
-    table = read_drivetrains(rules.drivetrain_table) if rules.drivetrain_facts else None
     rows = []
     for _, car in cars.iterrows():
         try:
