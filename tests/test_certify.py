@@ -202,6 +202,10 @@ def test_the_study_command_certifies_every_case_and_topology(tmp_path, capsys, m
         ("IWM-SA", 2),
     ]
     assert check.groupby("topology")["finest"].sum().to_dict() == {"IWM-SA": 1, "SM-SA": 1}
+    finest = check[check["finest"]]
+    converged = finest["grid_error"] < 0.001
+    assert list(finest["certified"]) == list(finest["within_0_5pct_of_finest"] & converged)
+    assert not check.loc[~check["finest"], "certified"].any()
     front = pd.read_parquet(out / "certify_front.parquet")
     assert set(front["topology"]) == {"SM-SA", "IWM-SA"}
     assert not (out / "sweep_front.csv").exists()  # the study has no [sweep]

@@ -26,6 +26,9 @@ own error, and `grid_error_extrapolated` (finest row) sums the geometric series 
 changes start (last x r / (1 - r), r their ratio; NaN where they do not shrink). Where they do
 not shrink (DM-DA), the grid is not yet converged and the last change is no bound. `difference`
 is the optimiser's signed gap to the level, as `sweep.compare` (> 0: optimiser better).
+`within_0_5pct_of_finest`: the optimiser is no more than `WITHIN` below the finest level;
+`certified`: that, and the finest level moved less than `CONVERGED` (so the grid's error is
+below the tolerance it certifies).
 
 Every design is evaluated by the executor's tasks (`evaluate_rows`, a pure function of its
 rows) in chunks of rows; results are merged as sets, so the same inputs give the same tables
@@ -60,6 +63,7 @@ UNIFORM_LIMIT = 1_500_000  # designs of the finest uniform grid evaluated whole
 CHUNK_ROWS = 50_000  # rows of one task
 BAND = 0.0  # near-front band, a share of (nadir - ideal) per objective
 WITHIN = 0.005  # the optimiser passes when no more than this share below the finest grid
+CONVERGED = 0.001  # a grid whose finest level moved less than this share has converged
 
 # Level-0 values of each variable, by variable name (machine power, gear ratio, battery).
 # Battery 0.5 kWh apart (the range constraint is active on every optimum), ratio 0.5 apart.
@@ -96,6 +100,7 @@ CHECK_COLUMNS = (
     "grid_error_extrapolated",
     "finest",
     "within_0_5pct_of_finest",
+    "certified",
     "seconds",
 )
 
@@ -474,6 +479,9 @@ def certify(
                         "finest": finest,
                         # The grid's front is a lower bound of the true front's hypervolume.
                         "within_0_5pct_of_finest": bool(finest and diff >= -WITHIN),
+                        # ... and certified only by a grid that has converged: one still
+                        # moving shows that no grid design beats the optimiser, not the gap.
+                        "certified": bool(finest and diff >= -WITHIN and error < CONVERGED),
                         "seconds": round(step.seconds, 2),
                     }
                 )
