@@ -474,7 +474,7 @@ def optimise(
 
     where = _place(scheduler, workers)
     study = load_study(study_file).with_algorithm(population, generations, seed)
-    command = f"evpt optimise {study_file}"
+    command = f"evpt optimise {study_file}" + (" --certify" if certify else "")
     _run_study(study, out, resume, compare, overwrite, command, where, certify)
 
 

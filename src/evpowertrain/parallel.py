@@ -219,6 +219,7 @@ class Executor:
         token = uuid.uuid4().hex[:12]
         pending = iter(enumerate(items))
         index_of: dict[Any, int] = {}
+        out: dict[Any, Any] = {}  # the futures handed out and not yet done
 
         def submit(i: int, item: tuple):
             future = self.client.submit(
@@ -231,6 +232,7 @@ class Executor:
                 pure=False,
             )
             index_of[future.key] = i
+            out[future.key] = future
             return future
 
         failed = None  # a task's own error, raised outside the scheduler's error handling
@@ -255,8 +257,11 @@ class Executor:
                 heard = time.monotonic()
                 for future in done.next_batch(block=False):
                     i = index_of.pop(future.key)
+                    out.pop(future.key, None)
                     if future.status == "error":
                         failed = future.exception()
+                        for other in out.values():  # the job is over: no work left running
+                            other.cancel()
                         break
                     value = future.result()
                     future.release()

@@ -44,7 +44,8 @@ def closest(
     cv = np.maximum(g, 0.0).sum(axis=1)
     cv = np.where(np.isnan(cv), np.inf, cv)
     i = int(np.argmin(cv))
-    previous = np.inf if best_g is None else np.maximum(best_g, 0.0).sum()
+    previous = np.inf if best_g is None else float(np.maximum(best_g, 0.0).sum())
+    previous = np.inf if np.isnan(previous) else previous  # (a NaN counts as infinite)
     if best_x is None or cv[i] < previous:
         return x[i].copy(), g[i].copy()
     return best_x, best_g
