@@ -250,7 +250,7 @@ def validation_command(
             f"--machine-decel-limit-g = {machine_decel_limit_g:g} is not allowed: a "
             "deceleration of more than 0 and at most 2 g"
         )
-    where = _place(scheduler, workers)
+    where = _place(scheduler, workers, default_workers=1)  # (docs/cluster.md: why)
     rules = BuildRules(
         not keep_machine_drag,
         top_speed_kmh,
@@ -358,8 +358,8 @@ WorkersOption = Annotated[
         "--workers",
         min=1,
         help="run on a local Dask cluster of this many worker processes (1: in this process, "
-        "no cluster); default: as many as the machine has cores, where the job has that many "
-        "tasks",
+        "no cluster); default: a study, as many as the machine has cores (at most one a run); "
+        "a sweep or the validation, 1 (the engine already uses every core in one process)",
     ),
 ]
 
@@ -559,7 +559,7 @@ def sweep_command(
     from evpowertrain.optimisation.study import load_study
     from evpowertrain.workflow import output_folder, plan_sweep, study_topology, sweep_study
 
-    where = _place(scheduler, workers)
+    where = _place(scheduler, workers, default_workers=1)  # (docs/cluster.md: why)
     study = load_study(study_file)
     topo = study_topology(study, topology, field="--topology")
     steps = _resolution_steps(resolution or [])
