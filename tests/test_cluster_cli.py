@@ -12,21 +12,11 @@ import pandas as pd
 import pytest
 from dask_cluster import dask_cluster_fixture  # noqa: F401 (the fixture `dask_cluster`)
 from epa_rows import packaged_rows, rows
-from forgery import tiny_study, write_map
+from forgery import TINY, tiny_study, write_map
 
 from evpowertrain.cli import run
 
-SWEEP_STUDY = """
-name = "tiny"
-vehicle = "car.toml"
-topologies = ["SM-SA", "IWM-SA"]
-objectives = ["energy", "accel"]
-seed = 3
-[algorithm]
-population = 10
-generations = 4
-checkpoint_every = 1
-"""
+SWEEP_STUDY = TINY  # SM-SA and IWM-SA, population 10, 4 generations
 
 
 @pytest.fixture(autouse=True)
