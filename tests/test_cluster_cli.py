@@ -148,3 +148,38 @@ def test_a_killed_worker_mid_sweep_leaves_the_front_unchanged(dask_cluster, tmp_
     assert len(seen) == -(-(16**3) // 64)
     names = ["sweep_front.csv"]
     assert _files(tmp_path / "serial", names) == _files(tmp_path / "cluster", names)
+
+
+def test_the_scheduler_gone_mid_sweep_is_one_line_and_resume_carries_on(tmp_path, capsys):
+    """Kill a real scheduler mid-sweep: exit status 2 with one line naming the cluster and
+    --resume; the same command with --resume (here, in this process) finishes from the chunks
+    done, to the serial sweep's front."""
+    from dask_cluster import start_cluster
+
+    from evpowertrain.optimisation import sweep_store
+
+    study = tiny_study(tmp_path, study_text=SWEEP_STUDY)
+    base = ["sweep", str(study), "--topology", "SM-SA", "--points", "16", "--chunk-size", "64"]
+    _ok([*base, "--out", str(tmp_path / "serial"), "--workers", "1"], capsys)
+    add, seen = sweep_store.SweepJournal.add, []
+    with start_cluster(tmp_path / "cluster") as cluster:
+
+        def kill_after_five(self, chunk):
+            add(self, chunk)
+            seen.append(chunk.index)
+            if len(seen) == 5:
+                cluster.kill_scheduler()
+
+        try:
+            sweep_store.SweepJournal.add = kill_after_five  # type: ignore[method-assign]
+            out = ["--out", str(tmp_path / "cut"), "--scheduler", cluster.address]
+            status = run([*base, *out])
+        finally:
+            sweep_store.SweepJournal.add = add  # type: ignore[method-assign]
+    _, err = capsys.readouterr()
+    assert status == 2
+    assert err.count("\n") == 1 and "went away" in err and "--resume" in err, err
+    assert 5 <= len(seen) < -(-(16**3) // 64)  # stopped midway, the chunks done recorded
+    _ok([*base, "--out", str(tmp_path / "cut"), "--workers", "1", "--resume"], capsys)
+    whole, cut = (tmp_path / r / "sweep_front.csv" for r in ("serial", "cut"))
+    assert whole.read_bytes() == cut.read_bytes()
