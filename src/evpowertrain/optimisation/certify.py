@@ -51,7 +51,7 @@ from evpowertrain.optimisation.pareto import hypervolume, merge, normalisation
 from evpowertrain.optimisation.problem import SizingProblem
 from evpowertrain.optimisation.run import front_table, hv_scale, objective_matrix, problem_for
 from evpowertrain.optimisation.study import Study
-from evpowertrain.optimisation.sweep import BATCH
+from evpowertrain.optimisation.sweep import BATCH, evaluated
 from evpowertrain.parallel import Executor
 
 LEVELS = 3  # resolutions per case and topology, where LEVELS_BY_TOPOLOGY names none
@@ -139,9 +139,7 @@ def evaluate_rows(
     feasible = 0
     for s in range(0, len(rows), batch_size):
         x = rows[s : s + batch_size]
-        m = problem.metrics(x)
-        f, g = problem.objective_values(m), problem.constraint_values(m)
-        ok = np.all(g <= 0.0, axis=1)
+        f, g, ok = evaluated(problem, x)
         feasible += int(ok.sum())
         if ok.any():
             front_x, front_f = merge(front_x, front_f, x[ok], f[ok])

@@ -224,6 +224,14 @@ def grid_rows(axes: Sequence[np.ndarray], start: int, stop: int) -> np.ndarray:
     return np.stack([a[i] for a, i in zip(axes, index, strict=True)], axis=1)
 
 
+def evaluated(problem: SizingProblem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Designs `x` evaluated: minimised objectives, constraint values and feasibility (every
+    constraint value <= 0)."""
+    m = problem.metrics(x)
+    f, g = problem.objective_values(m), problem.constraint_values(m)
+    return f, g, np.all(g <= 0.0, axis=1)
+
+
 def evaluate_chunk(
     index: int,
     start: int,
@@ -244,9 +252,7 @@ def evaluate_chunk(
     every_x, every_f, every_g = [], [], []
     for s in range(start, stop, batch_size):
         x = grid_rows(axes, s, min(s + batch_size, stop))
-        m = problem.metrics(x)
-        f, g = problem.objective_values(m), problem.constraint_values(m)
-        ok = np.all(g <= 0.0, axis=1)
+        f, g, ok = evaluated(problem, x)
         feasible += int(ok.sum())
         if ok.any():
             front_x, front_f = merge(front_x, front_f, x[ok], f[ok])
