@@ -13,7 +13,8 @@ block kernel; each the best of `--rounds`. It uses only what the code before iss
 from __future__ import annotations
 
 import argparse
-import time
+import sys
+from pathlib import Path
 
 import numba
 
@@ -21,16 +22,8 @@ import evpowertrain as evpt
 from evpowertrain import engine
 from evpowertrain.evaluation import engine_inputs
 
-
-def best_seconds(work, rounds: int) -> float:
-    """The shortest of `rounds` timed calls of `work`, after one untimed (compiling) call."""
-    work()
-    best = float("inf")
-    for _ in range(rounds):
-        start = time.perf_counter()
-        work()
-        best = min(best, time.perf_counter() - start)
-    return best
+sys.path.insert(0, str(Path(__file__).parent))
+from table_time import fastest  # noqa: E402  (the least time of repeated calls)
 
 
 def main() -> None:
@@ -45,15 +38,13 @@ def main() -> None:
     for topology in ("SM-SA", "DM-DA"):
         design = evpt.default_design(leaf, topology)
         batch = engine_inputs(leaf, evpt.DesignBatch.from_designs([design] * args.designs))
-        seconds = best_seconds(
+        seconds = fastest(
             lambda b=batch: engine.run_cycle(b, cycle, kernel="reference"), args.rounds
         )
         per_step = seconds / (args.designs * steps) * 1e9
         accel = engine_inputs(leaf, evpt.DesignBatch.from_designs([design] * 2000))
         times = {
-            kernel: best_seconds(
-                lambda a=accel, k=kernel: engine.accel_time(a, kernel=k), args.rounds
-            )
+            kernel: fastest(lambda a=accel, k=kernel: engine.accel_time(a, kernel=k), args.rounds)
             * 1e3
             for kernel in ("reference", "block")
         }
