@@ -557,7 +557,13 @@ def sweep_command(
     )
 
     from evpowertrain.optimisation.study import load_study
-    from evpowertrain.workflow import output_folder, plan_sweep, study_topology, sweep_study
+    from evpowertrain.workflow import (
+        duration,
+        output_folder,
+        plan_sweep,
+        study_topology,
+        sweep_study,
+    )
 
     where = _place(scheduler, workers, default_workers=1)  # (docs/cluster.md: why)
     study = load_study(study_file)
@@ -588,7 +594,7 @@ def sweep_command(
         clock: dict[str, float] = {}
 
         def on_start(start) -> None:
-            eta = f", estimated {_seconds(start.estimated_s)}" if start.designs else ""
+            eta = f", estimated {duration(start.estimated_s)}" if start.designs else ""
             done = start.total - start.designs
             resumed = f" ({done:,} done before)" if done else ""
             console.print(
@@ -633,17 +639,6 @@ def sweep_command(
             f"hypervolume: optimiser {hv.optimiser:.5f}, sweep {hv.sweep:.5f}, "
             f"difference {100 * hv.difference:+.2f} %"
         )
-
-
-def _seconds(value: float) -> str:
-    """A duration for people: s, min or h."""
-    if not math.isfinite(value):
-        return "unknown"
-    if value < 90:
-        return f"{value:.0f} s"
-    if value < 5400:
-        return f"{value / 60:.0f} min"
-    return f"{value / 3600:.1f} h"
 
 
 def _resolution_steps(items: list[str]) -> dict[str, float]:

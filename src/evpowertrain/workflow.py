@@ -558,7 +558,7 @@ def plan_sweep(
         raise EvptError(
             f"grid size = {designs:,} ({topo}: {shape}) is not allowed on this machine: at "
             f"most {MAX_GRID:,} designs without --scheduler (this one would take about "
-            f"{_duration(designs / rate)} at the {rate:,.0f} designs/s measured here); use "
+            f"{duration(designs / rate)} at the {rate:,.0f} designs/s measured here); use "
             "fewer points or a coarser resolution, or run it on a Dask cluster (--scheduler)"
         )
     chunks(designs, chunk_size)  # (checks the chunk size)
@@ -580,7 +580,10 @@ def engine_rate(study: Study, case: Case, topo: str, designs: int = 2000) -> flo
     return designs / max(time.perf_counter() - start, 1e-9)
 
 
-def _duration(seconds: float) -> str:
+def duration(seconds: float) -> str:
+    """A duration for people: s, min or h ("unknown" if not finite)."""
+    if not math.isfinite(seconds):
+        return "unknown"
     if seconds < 90:
         return f"{seconds:.0f} s"
     if seconds < 5400:
